@@ -1,0 +1,35 @@
+cmake_minimum_required(VERSION 3.18)
+project(myomesh VERSION 0.1.0 DESCRIPTION "From 3D microscopy of heart muscle cells to measurements and meshes" LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+add_compile_options(-Wall -Wextra -Wno-deprecated-declarations)
+
+# Debian's libopenvdb-dev ships FindOpenVDB.cmake under the multiarch cmake folder.
+list(APPEND CMAKE_MODULE_PATH
+  /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB
+  /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
+find_package(OpenVDB REQUIRED COMPONENTS openvdb)
+find_package(TBB REQUIRED)
+find_package(OpenMesh REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(TIFF REQUIRED)
+find_path(TETGEN_INCLUDE_DIR tetgen.h REQUIRED)
+find_library(TETGEN_LIBRARY tet REQUIRED)
+
+configure_file(lib/core/version.h.in ${CMAKE_BINARY_DIR}/generated/myomesh/version.h @ONLY)
+
+add_subdirectory(lib)
+add_subdirectory(tools)
+
+include(CTest)
+if(BUILD_TESTING)
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,26 @@
+# One static library per pipeline stage; each folder is one stage.
+add_library(myomesh_core STATIC
+  core/error.cc
+  core/provenance.cc
+  core/atomic_output.cc
+  core/progress.cc
+  core/volume.cc
+  core/volume_statistics.cc)
+target_include_directories(myomesh_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+target_link_libraries(myomesh_core PUBLIC OpenVDB::openvdb TBB::tbb nlohmann_json::nlohmann_json)
+
+add_library(myomesh_io STATIC
+  io/sample_type.cc
+  io/grid_stream_builder.cc
+  io/mrc.cc
+  io/tiff.cc
+  io/raw.cc
+  io/vdb.cc
+  io/volume_file.cc)
+target_link_libraries(myomesh_io PUBLIC myomesh_core PRIVATE TIFF::TIFF)
+
+add_library(myomesh_phantom STATIC
+  phantom/em_phantom.cc
+  phantom/lm_phantom.cc
+  phantom/write_phantom.cc)
+target_link_libraries(myomesh_phantom PUBLIC myomesh_io)

@@ -1,0 +1,121 @@
+#include "io/grid_stream_builder.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+
+namespace myomesh {
+
+namespace {
+constexpr int kLeafDim = 8;
+
+int floorDiv(int a, int b) { return (a >= 0) ? a / b : -((-a + b - 1) / b); }
+} // namespace
+
+template <typename GridT>
+GridStreamBuilder<GridT>::GridStreamBuilder(const StreamLayout& layout, const ActiveRange& active, ValueT background,
+                                            openvdb::BoolGrid::ConstPtr mask)
+    : layout_(layout)
+    , active_(active)
+    , mask_(std::move(mask))
+    , grid_(GridT::create(background))
+    , slab_(new ValueT[std::size_t(layout.columns) * std::size_t(layout.rows) * kLeafDim])
+{
+}
+
+template <typename GridT>
+openvdb::CoordBBox GridStreamBuilder<GridT>::indexBox() const
+{
+    openvdb::Coord lo, hi;
+    const int counts[3] = {layout_.columns, layout_.rows, layout_.sections};
+    const int axes[3] = {layout_.columnAxis, layout_.rowAxis, layout_.sectionAxis};
+    for (int f = 0; f < 3; ++f) {
+        lo[axes[f]] = layout_.start[f];
+        hi[axes[f]] = layout_.start[f] + counts[f] - 1;
+    }
+    return openvdb::CoordBBox(lo, hi);
+}
+
+template <typename GridT>
+void GridStreamBuilder<GridT>::addSection(const ValueT* values)
+{
+    const std::size_t sectionSize = std::size_t(layout_.columns) * std::size_t(layout_.rows);
+    if (slabCount_ == 0) slabFirst_ = sectionsAdded_;
+    std::copy(values, values + sectionSize, slab_.get() + std::size_t(slabCount_) * sectionSize);
+    ++slabCount_;
+    ++sectionsAdded_;
+    const int index = layout_.start[2] + sectionsAdded_ - 1; // index of this section along its axis
+    const bool leafRowComplete = ((index + 1) % kLeafDim == 0);
+    if (leafRowComplete || sectionsAdded_ == layout_.sections) flush();
+}
+
+template <typename GridT>
+void GridStreamBuilder<GridT>::flush()
+{
+    using LeafT = typename GridT::TreeType::LeafNodeType;
+    const int nc = layout_.columns, nr = layout_.rows;
+    const int c0 = layout_.start[0], r0 = layout_.start[1];
+    const int s0 = layout_.start[2] + slabFirst_;
+    // Leaf blocks along columns and rows that this slab touches.
+    const int bc0 = floorDiv(c0, kLeafDim), bc1 = floorDiv(c0 + nc - 1, kLeafDim);
+    const int br0 = floorDiv(r0, kLeafDim), br1 = floorDiv(r0 + nr - 1, kLeafDim);
+    const int bs = floorDiv(s0, kLeafDim);
+    const int nbc = bc1 - bc0 + 1, nbr = br1 - br0 + 1;
+    std::vector<LeafT*> leaves(std::size_t(nbc) * std::size_t(nbr), nullptr);
+    const ValueT background = grid_->background();
+    const std::size_t sectionSize = std::size_t(nc) * std::size_t(nr);
+    const bool useRange = !active_.all();
+
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size()), [&](const tbb::blocked_range<std::size_t>& r) {
+        std::unique_ptr<openvdb::BoolGrid::ConstAccessor> maskAccess;
+        if (mask_) maskAccess.reset(new openvdb::BoolGrid::ConstAccessor(mask_->getConstAccessor()));
+        for (std::size_t b = r.begin(); b != r.end(); ++b) {
+            const int bc = bc0 + int(b % std::size_t(nbc)), br = br0 + int(b / std::size_t(nbc));
+            openvdb::Coord origin;
+            origin[layout_.columnAxis] = bc * kLeafDim;
+            origin[layout_.rowAxis] = br * kLeafDim;
+            origin[layout_.sectionAxis] = bs * kLeafDim;
+            auto leaf = std::make_unique<LeafT>(origin, background, false);
+            bool any = false;
+            for (int ls = 0; ls < slabCount_; ++ls) {
+                const int s = s0 + ls;
+                for (int r8 = 0; r8 < kLeafDim; ++r8) {
+                    const int row = br * kLeafDim + r8;
+                    if (row < r0 || row >= r0 + nr) continue;
+                    const ValueT* line = slab_.get() + std::size_t(ls) * sectionSize + std::size_t(row - r0) * std::size_t(nc);
+                    for (int c8 = 0; c8 < kLeafDim; ++c8) {
+                        const int col = bc * kLeafDim + c8;
+                        if (col < c0 || col >= c0 + nc) continue;
+                        const ValueT v = line[col - c0];
+                        if (useRange && (double(v) < active_.lo || double(v) > active_.hi)) continue;
+                        openvdb::Coord ijk;
+                        ijk[layout_.columnAxis] = col;
+                        ijk[layout_.rowAxis] = row;
+                        ijk[layout_.sectionAxis] = s;
+                        if (maskAccess && !maskAccess->isValueOn(ijk)) continue;
+                        leaf->setValueOn(ijk, v);
+                        any = true;
+                    }
+                }
+            }
+            if (any) leaves[b] = leaf.release();
+        }
+    });
+    for (LeafT* leaf : leaves)
+        if (leaf) grid_->tree().addLeaf(leaf);
+    slabCount_ = 0;
+}
+
+template <typename GridT>
+typename GridT::Ptr GridStreamBuilder<GridT>::finish()
+{
+    if (slabCount_) flush();
+    setVolumeIndexBox(*grid_, indexBox());
+    return grid_;
+}
+
+template class GridStreamBuilder<openvdb::FloatGrid>;
+template class GridStreamBuilder<openvdb::Int32Grid>;
+template class GridStreamBuilder<openvdb::BoolGrid>;
+
+} // namespace myomesh

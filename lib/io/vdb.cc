@@ -1,0 +1,186 @@
+#include "io/vdb.h"
+
+#include "core/atomic_output.h"
+#include "core/error.h"
+
+#include <openvdb/io/File.h>
+#include <openvdb/tools/ValueTransformer.h>
+
+#include <filesystem>
+
+namespace myomesh {
+
+namespace {
+
+/// Copies values of a grid of another value type into a myomesh grid type.
+template <typename OutGridT, typename InGridT>
+typename OutGridT::Ptr narrowGrid(const InGridT& in)
+{
+    using OutT = typename OutGridT::ValueType;
+    auto out = OutGridT::create(OutT(in.background()));
+    openvdb::tools::transformValues(in.cbeginValueOn(), *out,
+        [](const typename InGridT::ValueOnCIter& it, typename OutGridT::Accessor& acc) {
+            if (it.isVoxelValue()) acc.setValue(it.getCoord(), OutT(*it));
+            else {
+                openvdb::CoordBBox box;
+                it.getBoundingBox(box);
+                acc.tree().fill(box, OutT(*it), true);
+            }
+        });
+    out->setTransform(in.transform().copy());
+    for (auto m = in.beginMeta(); m != in.endMeta(); ++m) out->insertMeta(m->first, *m->second);
+    out->setName(in.getName());
+    return out;
+}
+
+VolumePtr toMyomeshType(const openvdb::GridBase::Ptr& grid, const std::string& path)
+{
+    if (grid->isType<openvdb::FloatGrid>() || grid->isType<openvdb::Int32Grid>() || grid->isType<openvdb::BoolGrid>())
+        return grid;
+    if (auto g = openvdb::GridBase::grid<openvdb::DoubleGrid>(grid)) return narrowGrid<openvdb::FloatGrid>(*g);
+    if (auto g = openvdb::GridBase::grid<openvdb::Int64Grid>(grid)) return narrowGrid<openvdb::Int32Grid>(*g);
+    if (auto g = openvdb::GridBase::grid<openvdb::MaskGrid>(grid)) {
+        auto out = openvdb::BoolGrid::create(false);
+        out->tree().topologyUnion(g->tree());
+        out->tree().voxelizeActiveTiles();
+        for (auto it = out->tree().beginLeaf(); it; ++it)
+            for (auto v = it->beginValueOn(); v; ++v) v.setValue(true);
+        out->setTransform(g->transform().copy());
+        for (auto m = g->beginMeta(); m != g->endMeta(); ++m) out->insertMeta(m->first, *m->second);
+        out->setName(g->getName());
+        return out;
+    }
+    throw Error(path, "grid '" + grid->getName() + "' has value type " + grid->valueType() +
+                          " (myomesh reads float, double, int32, int64, bool and mask grids)");
+}
+
+openvdb::GridPtrVecPtr openAndReadAll(const std::string& path)
+{
+    initializeOpenVdb();
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) throw Error(path, "cannot open: No such file or directory");
+    try {
+        openvdb::io::File file(path);
+        file.open(false);
+        openvdb::GridPtrVecPtr grids = file.getGrids();
+        file.close();
+        if (!grids || grids->empty()) throw Error(path, "the VDB file holds no grids");
+        return grids;
+    } catch (const Error&) {
+        throw;
+    } catch (const std::exception& e) {
+        throw Error(path, std::string("not a readable VDB file: ") + e.what());
+    }
+}
+
+void finishRead(openvdb::GridBase& grid, const std::string& path, const ReadOptions& options)
+{
+    if (options.voxelSizeNm) setVoxelSizeNm(grid, *options.voxelSizeNm);
+    if (!grid.getMetadata<openvdb::StringMetadata>(meta::kSourceFile))
+        grid.insertMeta(meta::kSourceFile, openvdb::StringMetadata(path));
+    if (!options.modality.empty()) grid.insertMeta(meta::kModality, openvdb::StringMetadata(options.modality));
+    if (!grid.getMetadata<openvdb::StringMetadata>(meta::kUnits))
+        grid.insertMeta(meta::kUnits, openvdb::StringMetadata("nm"));
+}
+
+} // namespace
+
+std::vector<VolumePtr> readVdbGrids(const std::string& path)
+{
+    std::vector<VolumePtr> out;
+    for (const auto& g : *openAndReadAll(path)) out.push_back(toMyomeshType(g, path));
+    return out;
+}
+
+VolumePtr readVdb(const std::string& path, const ReadOptions& options)
+{
+    openvdb::GridPtrVecPtr grids = openAndReadAll(path);
+    openvdb::GridBase::Ptr chosen;
+    if (options.gridName.empty()) chosen = grids->front();
+    else {
+        std::string names;
+        for (const auto& g : *grids) {
+            if (g->getName() == options.gridName) chosen = g;
+            names += (names.empty() ? "" : ", ") + g->getName();
+        }
+        if (!chosen) throw Error(path, "no grid named '" + options.gridName + "' (grids: " + names + ")");
+    }
+    VolumePtr grid = toMyomeshType(chosen, path);
+    // The default (float) keeps label and mask grids as they are; other requests convert.
+    if (options.valueType != VolumeValueType::Float) grid = convertVolume(*grid, options.valueType);
+    if (!options.active.all() || options.mask) {
+        visitVolume(*grid, [&](auto& g) {
+            g.tree().voxelizeActiveTiles();
+            std::unique_ptr<openvdb::BoolGrid::ConstAccessor> maskAccess;
+            if (options.mask) maskAccess.reset(new openvdb::BoolGrid::ConstAccessor(options.mask->getConstAccessor()));
+            for (auto leaf = g.tree().beginLeaf(); leaf; ++leaf)
+                for (auto v = leaf->beginValueOn(); v; ++v) {
+                    const double x = double(*v);
+                    if (x < options.active.lo || x > options.active.hi ||
+                        (maskAccess && !maskAccess->isValueOn(v.getCoord())))
+                        v.setValueOff();
+                }
+            g.pruneGrid();
+        });
+    }
+    finishRead(*grid, path, options);
+    return grid;
+}
+
+namespace {
+
+openvdb::GridBase::Ptr prepareForWrite(const openvdb::GridBase& grid, const WriteOptions& options, const std::string& path)
+{
+    // A shallow copy: shares the tree, has its own metadata, name and class.
+    openvdb::GridBase::Ptr copy = openvdb::ConstPtrCast<openvdb::GridBase>(grid.copyGrid());
+    const bool isFloat = grid.isType<openvdb::FloatGrid>();
+    std::string cls = options.gridClass;
+    if (cls.empty()) cls = (grid.getGridClass() == openvdb::GRID_LEVEL_SET) ? "levelset" : "fog";
+    if (cls == "levelset" || cls == "level_set") {
+        if (!isFloat) throw Error(path, "only float grids can be written as level sets");
+        copy->setGridClass(openvdb::GRID_LEVEL_SET);
+    } else if (cls == "fog") {
+        copy->setGridClass(isFloat ? openvdb::GRID_FOG_VOLUME : openvdb::GRID_UNKNOWN);
+    } else {
+        throw Error("--grid-class", "unknown grid class '" + cls + "' (expected fog or levelset)");
+    }
+    std::string name = options.gridName;
+    if (name.empty()) name = grid.getName();
+    if (name.empty()) {
+        if (isFloat) name = (copy->getGridClass() == openvdb::GRID_LEVEL_SET) ? "surface" : "density";
+        else if (grid.isType<openvdb::Int32Grid>()) name = "labels";
+        else name = "mask";
+    }
+    copy->setName(name);
+    copy->insertMeta(meta::kUnits, openvdb::StringMetadata("nm"));
+    stampProvenance(*copy, options.provenance);
+    return copy;
+}
+
+} // namespace
+
+void writeVdbGrids(const std::vector<VolumeConstPtr>& grids, const std::string& path, const WriteOptions& options)
+{
+    initializeOpenVdb();
+    AtomicOutput output(path);
+    openvdb::GridPtrVec out;
+    for (const auto& g : grids) out.push_back(prepareForWrite(*g, options, path));
+    try {
+        openvdb::io::File file(output.temporaryPath());
+        openvdb::MetaMap fileMeta;
+        fileMeta.insertMeta(meta::kVersion, openvdb::StringMetadata(options.provenance.version));
+        fileMeta.insertMeta(meta::kCommand, openvdb::StringMetadata(options.provenance.commandLine));
+        file.write(out, fileMeta);
+        file.close();
+    } catch (const std::exception& e) {
+        throw Error(path, std::string("cannot write: ") + e.what());
+    }
+    output.commit();
+}
+
+void writeVdb(const openvdb::GridBase& grid, const std::string& path, const WriteOptions& options)
+{
+    writeVdbGrids({grid.copyGrid()}, path, options);
+}
+
+} // namespace myomesh

@@ -1,0 +1,44 @@
+#pragma once
+/// \file phantom.h
+/// Synthetic test volumes with ground truth, deterministic for a given seed.
+///
+/// em: an electron-tomogram-like dyad (the paper's Fig. 1): a curved T-tubule of
+///     elliptic cross-section with a thinner neck, junctional SR sheets ~16 nm thick at a
+///     12.5 nm cleft partly covering it, one small SR island; T-tubule darkest, SR
+///     intermediate, textured background; blur and noise at a stated SNR.
+///     3.5 nm voxels, 101 x 91 x 51 at scale 1.
+/// lm: a two-photon-like T-tubule network at 59 nm voxels: 250 nm tubes, mostly
+///     transverse elements on Z-disks ~1.8 um apart with axial connectors, anisotropic
+///     blur (z worse) and noise.
+#include <nlohmann/json.hpp>
+#include <openvdb/openvdb.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace myomesh {
+
+struct PhantomOptions {
+    std::uint64_t seed = 1;
+    double scale = 1.0; ///< em: voxels per axis x scale (voxel size / scale); lm: field of view x scale
+};
+
+struct Phantom {
+    std::string kind;                            ///< "em" or "lm"
+    openvdb::FloatGrid::Ptr image;               ///< the noisy, blurred image
+    openvdb::FloatGrid::Ptr cleanImage;          ///< the same before blur and noise
+    openvdb::Int32Grid::Ptr labels;              ///< true labels (grid named `labels`, class names in metadata)
+    std::vector<openvdb::FloatGrid::Ptr> signedDistances; ///< per structure, nm, negative inside; grid names `sdf_<class>`
+    nlohmann::json truth;                        ///< the contents of truth.json
+};
+
+Phantom makeEmPhantom(const PhantomOptions& options);
+Phantom makeLmPhantom(const PhantomOptions& options);
+
+/// Writes a phantom into \p dir (created if missing) following the file contract of
+/// docs/cli.md: `image.mrc` (em) or `image.tif` (lm), `image_clean.*`, `labels.vdb`,
+/// `sdf.vdb` (all signed distance grids) and `truth.json`. Returns the paths written.
+std::vector<std::string> writePhantom(const Phantom& phantom, const std::string& dir);
+
+} // namespace myomesh

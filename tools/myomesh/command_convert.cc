@@ -1,0 +1,66 @@
+// myomesh convert IN OUT: any supported volume format to any other.
+#include "commands.h"
+
+#include "core/atomic_output.h"
+#include "core/error.h"
+#include "core/progress.h"
+#include "core/volume_statistics.h"
+
+#include <iostream>
+#include <memory>
+
+namespace myomesh::cli {
+
+namespace {
+
+struct ConvertArgs {
+    std::string input, output;
+    VolumeInputFlags in;
+    std::string dtype, gridClass, gridName;
+};
+
+void runConvert(const ConvertArgs& args, const CommonFlags& flags)
+{
+    volumeFormatOf(args.output); // unknown output extension: fail before reading
+    checkWritableOutput(args.output);
+    WriteOptions w;
+    if (!args.dtype.empty()) w.sampleType = parseSampleType(args.dtype);
+    w.gridClass = args.gridClass;
+    w.gridName = args.gridName;
+
+    VolumePtr grid = readVolume(args.input, args.in.toReadOptions());
+    writeVolume(*grid, args.output, w);
+
+    const openvdb::CoordBBox box = volumeIndexBox(*grid);
+    const openvdb::Coord dims = box.empty() ? openvdb::Coord(0) : box.dim();
+    if (flags.json) {
+        nlohmann::json j;
+        j["output"] = args.output;
+        j["input"] = args.input;
+        j["dims"] = {dims.x(), dims.y(), dims.z()};
+        j["voxel_size_nm"] = vec3Json(voxelSizeNm(*grid));
+        j["active_voxels"] = grid->activeVoxelCount();
+        printJson(j);
+    } else if (!isQuiet()) {
+        std::cerr << "wrote " << args.output << " (" << dims.x() << " x " << dims.y() << " x " << dims.z() << ")\n";
+    }
+}
+
+} // namespace
+
+Command addConvertCommand(CLI::App& app, CommonFlags& flags)
+{
+    auto args = std::make_shared<ConvertArgs>();
+    CLI::App* sub = app.add_subcommand("convert", "Convert a volume between formats (chosen by extension)");
+    sub->add_option("IN", args->input, "Input volume")->required();
+    sub->add_option("OUT", args->output, "Output volume (.vdb .mrc .map .rec .tif .tiff .raw)")->required();
+    addVolumeInputFlags(*sub, args->in);
+    sub->add_option("--dtype", args->dtype, "Output sample type for MRC/TIFF/raw (default: from the grid)");
+    sub->add_option("--grid-class", args->gridClass, "VDB output grid class: fog or levelset")
+        ->check(CLI::IsMember({"fog", "levelset"}));
+    sub->add_option("--grid-name", args->gridName, "VDB output grid name (default: density, labels or mask)");
+    addCommonFlags(*sub, flags);
+    return {sub, [args, &flags] { runConvert(*args, flags); }};
+}
+
+} // namespace myomesh::cli

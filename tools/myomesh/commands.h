@@ -1,0 +1,11 @@
+#pragma once
+// The subcommands; each file command_<name>.cc registers one.
+#include "cli_common.h"
+
+namespace myomesh::cli {
+
+Command addInfoCommand(CLI::App& app, CommonFlags& flags);
+Command addConvertCommand(CLI::App& app, CommonFlags& flags);
+Command addPhantomCommand(CLI::App& app, CommonFlags& flags);
+
+} // namespace myomesh::cli

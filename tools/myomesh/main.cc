@@ -1,0 +1,61 @@
+// myomesh: from 3D microscopy of heart muscle cells to measurements and meshes.
+// Parses the command line, sets threads and verbosity, runs one subcommand, and turns
+// errors into the contract's messages and exit codes (docs/cli.md).
+#include "cli_common.h"
+#include "commands.h"
+
+#include "core/error.h"
+#include "core/progress.h"
+#include "core/provenance.h"
+
+#include <myomesh/version.h>
+
+#include <tbb/global_control.h>
+
+#include <iostream>
+#include <memory>
+
+int main(int argc, char** argv)
+{
+    using namespace myomesh;
+    setProcessCommandLine(argc, argv);
+
+    CLI::App app{"myomesh: 3D microscopy of heart muscle cells to measurements and simulation-ready meshes"};
+    app.set_version_flag("--version", std::string("myomesh ") + kVersion);
+    app.require_subcommand(1);
+    app.fallthrough(false);
+
+    cli::CommonFlags flags;
+    std::vector<cli::Command> commands = {
+        cli::addInfoCommand(app, flags),
+        cli::addConvertCommand(app, flags),
+        cli::addPhantomCommand(app, flags),
+    };
+
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        const int code = app.exit(e);
+        return code == 0 ? 0 : 2;
+    }
+
+    setQuiet(flags.quiet);
+    std::unique_ptr<tbb::global_control> threadLimit;
+    if (flags.threads > 0)
+        threadLimit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, flags.threads);
+
+    try {
+        for (const auto& command : commands) {
+            if (!command.app->parsed()) continue;
+            processProvenance().parameters = cli::optionsAsJson(*command.app);
+            command.run();
+        }
+    } catch (const Error& e) {
+        std::cerr << "myomesh: error: " << e.subject() << ": " << e.problem() << std::endl;
+        return 1;
+    } catch (const std::exception& e) {
+        std::cerr << "myomesh: error: " << e.what() << std::endl;
+        return 1;
+    }
+    return 0;
+}
