@@ -1,0 +1,122 @@
+// The command line contract (docs/cli.md): --version, --help, exit codes, error form,
+// --json fields, conversions, and nothing left behind by a failed run.
+#include "mrc_test_files.h"
+#include "test_support.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <fstream>
+
+using namespace myomesh::test;
+
+namespace {
+
+std::string makeSmallMrc(const ScratchDir& dir)
+{
+    MrcSpec s;
+    s.nx = 10; s.ny = 8; s.nz = 6;
+    s.cellA[0] = 35; s.cellA[1] = 28; s.cellA[2] = 42; // 0.35 x 0.35 x 0.7 nm
+    std::vector<float> v(480);
+    for (std::size_t i = 0; i < v.size(); ++i) v[i] = float(i % 17);
+    const std::string path = dir.file("small.mrc");
+    writeMrcFile(path, s, v);
+    return path;
+}
+
+} // namespace
+
+TEST(Cli, VersionHelpAndUsageErrors)
+{
+    CommandResult r = runMyomesh("--version");
+    EXPECT_EQ(r.exitCode, 0);
+    EXPECT_EQ(r.out.rfind("myomesh ", 0), 0u);
+    EXPECT_EQ(runMyomesh("--help").exitCode, 0);
+    EXPECT_EQ(runMyomesh("info --help").exitCode, 0);
+    EXPECT_EQ(runMyomesh("").exitCode, 2);
+    EXPECT_EQ(runMyomesh("frobnicate").exitCode, 2);
+    EXPECT_EQ(runMyomesh("info").exitCode, 2);
+    EXPECT_EQ(runMyomesh("phantom xx --out /tmp/x").exitCode, 2);
+}
+
+TEST(Cli, InfoJsonFields)
+{
+    ScratchDir dir;
+    const std::string mrc = makeSmallMrc(dir);
+    CommandResult r = runMyomesh("info '" + mrc + "' --json");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["dims"], nlohmann::json::array({10, 8, 6}));
+    EXPECT_NEAR(j["voxel_size_nm"][2].get<double>(), 0.7, 1e-6);
+    EXPECT_EQ(j["dtype"], "float32");
+    EXPECT_EQ(j["min"].get<double>(), 0.0);
+    EXPECT_EQ(j["max"].get<double>(), 16.0);
+    EXPECT_EQ(j["active_voxels"].get<int>(), 480);
+    EXPECT_TRUE(j.contains("mean"));
+
+    r = runMyomesh("info '" + mrc + "' --json --voxel-size 2,3,4");
+    ASSERT_EQ(r.exitCode, 0);
+    EXPECT_EQ(nlohmann::json::parse(r.out)["voxel_size_nm"], nlohmann::json::array({2.0, 3.0, 4.0}));
+    r = runMyomesh("info '" + mrc + "' --json --inactive-below 8");
+    EXPECT_LT(nlohmann::json::parse(r.out)["active_voxels"].get<int>(), 480);
+}
+
+TEST(Cli, ErrorsNameTheFileAndExitOne)
+{
+    ScratchDir dir;
+    CommandResult r = runMyomesh("info '" + dir.file("missing.mrc") + "'");
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_EQ(r.err.rfind("myomesh: error: " + dir.file("missing.mrc") + ": ", 0), 0u) << r.err;
+
+    r = runMyomesh("info '" + dir.file("x.xyz") + "'");
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.err.find("unknown volume format"), std::string::npos);
+
+    r = runMyomesh("info '" + makeSmallMrc(dir) + "' --voxel-size 0,1,1");
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.err.find("--voxel-size"), std::string::npos);
+}
+
+TEST(Cli, ConvertBetweenFormatsKeepsValues)
+{
+    ScratchDir dir;
+    const std::string mrc = makeSmallMrc(dir);
+    for (const std::string ext : {"vdb", "mrc"}) {
+        const std::string out = dir.file("c." + ext);
+        CommandResult r = runMyomesh("convert '" + mrc + "' '" + out + "' --json --quiet");
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        EXPECT_EQ(nlohmann::json::parse(r.out)["output"], out);
+        CommandResult i = runMyomesh("info '" + out + "' --json");
+        ASSERT_EQ(i.exitCode, 0) << i.err;
+        auto j = nlohmann::json::parse(i.out);
+        EXPECT_EQ(j["dims"], nlohmann::json::array({10, 8, 6})) << ext;
+        EXPECT_NEAR(j["voxel_size_nm"][0].get<double>(), 0.35, 1e-6);
+        EXPECT_EQ(j["max"].get<double>(), 16.0);
+        EXPECT_NEAR(j["mean"].get<double>(), nlohmann::json::parse(runMyomesh("info '" + mrc + "' --json").out)["mean"].get<double>(), 1e-9);
+    }
+}
+
+TEST(Cli, FailedRunLeavesNoOutputAndKeepsExistingFiles)
+{
+    ScratchDir dir;
+    const std::string mrc = makeSmallMrc(dir);
+    CommandResult r = runMyomesh("convert '" + mrc + "' '" + dir.file("nofolder/out.vdb") + "'");
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.err.find("does not exist"), std::string::npos) << r.err;
+
+    { std::ofstream(dir.file("keep.mrc")) << "precious"; }
+    MrcSpec s;
+    s.truncateDataBy = 40;
+    writeMrcFile(dir.file("cut.mrc"), s, std::vector<float>(24, 1.0f));
+    r = runMyomesh("convert '" + dir.file("cut.mrc") + "' '" + dir.file("keep.mrc") + "'");
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.err.find("cut.mrc: truncated"), std::string::npos) << r.err;
+    std::ifstream in(dir.file("keep.mrc"));
+    std::string content;
+    in >> content;
+    EXPECT_EQ(content, "precious");
+
+    r = runMyomesh("convert '" + mrc + "' '" + dir.file("out.unknown") + "'");
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_FALSE(fileExists(dir.file("out.unknown")));
+}
