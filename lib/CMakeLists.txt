@@ -22,5 +22,8 @@ target_link_libraries(myomesh_io PUBLIC myomesh_core PRIVATE TIFF::TIFF)
 add_library(myomesh_phantom STATIC
   phantom/em_phantom.cc
   phantom/lm_phantom.cc
-  phantom/write_phantom.cc)
+  phantom/write_phantom.cc
+  phantom/phantom_common.h
+  phantom/em_geometry.h)
 target_link_libraries(myomesh_phantom PUBLIC myomesh_io)
+

@@ -2,6 +2,7 @@
 # MYOMESH_SHARED_DATA points at ../shared/data; tests that need it skip when it is absent.
 set(MYOMESH_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Real test data (../shared/data)")
 file(GLOB test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cc)
+list(FILTER test_sources EXCLUDE REGEX "test_support.cc$")
 include(GoogleTest)
 foreach(src ${test_sources})
   get_filename_component(name ${src} NAME_WE)

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <fstream>
 
 using namespace myomesh::test;
@@ -119,4 +120,35 @@ TEST(Cli, FailedRunLeavesNoOutputAndKeepsExistingFiles)
     r = runMyomesh("convert '" + mrc + "' '" + dir.file("out.unknown") + "'");
     EXPECT_EQ(r.exitCode, 1);
     EXPECT_FALSE(fileExists(dir.file("out.unknown")));
+}
+
+TEST(Cli, PhantomWritesTheFileContract)
+{
+    ScratchDir dir;
+    CommandResult r = runMyomesh("phantom em --out '" + dir.file("em") + "' --seed 3 --json --quiet");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["image"], dir.file("em") + "/image.mrc");
+    EXPECT_EQ(j["truth"], dir.file("em") + "/truth.json");
+    for (const char* f : {"image.mrc", "labels.vdb", "truth.json"}) EXPECT_TRUE(fileExists(dir.file("em/") + f)) << f;
+    std::ifstream in(dir.file("em/truth.json"));
+    auto truth = nlohmann::json::parse(in);
+    EXPECT_EQ(truth["voxel_size_nm"], nlohmann::json::array({3.5, 3.5, 3.5}));
+    std::vector<std::string> names;
+    for (const auto& c : truth["classes"]) names.push_back(c["name"]);
+    EXPECT_NE(std::find(names.begin(), names.end(), "ttubule"), names.end());
+    EXPECT_NE(std::find(names.begin(), names.end(), "jsr"), names.end());
+
+    // Labels convert to TIFF and back with the class labels intact.
+    r = runMyomesh("convert '" + dir.file("em/labels.vdb") + "' '" + dir.file("labels.tif") + "' --quiet");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    r = runMyomesh("info '" + dir.file("labels.tif") + "' --json");
+    auto info = nlohmann::json::parse(r.out);
+    EXPECT_EQ(info["max"].get<double>(), 3.0);
+    EXPECT_NEAR(info["voxel_size_nm"][2].get<double>(), 3.5, 1e-6);
+
+    r = runMyomesh("phantom lm --out '" + dir.file("lm") + "' --json --quiet");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_TRUE(fileExists(dir.file("lm/image.tif")));
+    EXPECT_EQ(runMyomesh("phantom em --out '" + dir.file("em") + "' --scale 0").exitCode, 1);
 }

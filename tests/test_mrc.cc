@@ -124,7 +124,7 @@ TEST(Mrc, RealMaps)
         VolumePtr v = readMrc(data + "/mrc/EMD-3197.map");
         EXPECT_EQ(volumeIndexBox(*v).dim(), openvdb::Coord(20, 20, 20));
         const openvdb::Vec3d vs = voxelSizeNm(*v);
-        for (int a = 0; a < 3; ++a) EXPECT_NEAR(vs[a], 0.114, 1e-6);
+        for (int a = 0; a < 3; ++a) EXPECT_NEAR(vs[a], 1.14, 1e-6); // 11.4 Å
         EXPECT_EQ(v->activeVoxelCount(), 8000u);
     }
     {
@@ -206,7 +206,7 @@ TEST(Mrc, SparsePolicyLeavesBackgroundInactive)
     MrcSpec s;
     s.nx = 20; s.ny = 20; s.nz = 20;
     std::vector<float> v(8000, 0.0f);
-    for (int k = 5; k < 9; ++k) for (int j = 5; j < 9; ++j) for (int i = 5; i < 9; ++i) v[std::size_t(i + 20 * (j + 20 * k))] = 2.0f;
+    for (int k = 2; k < 6; ++k) for (int j = 2; j < 6; ++j) for (int i = 2; i < 6; ++i) v[std::size_t(i + 20 * (j + 20 * k))] = 2.0f;
     writeMrcFile(dir.file("cube.mrc"), s, v);
     ReadOptions o;
     o.active.lo = 1.0;

@@ -42,6 +42,10 @@ void Progress::advance(std::size_t steps)
 void Progress::draw(bool final)
 {
     if (quietFlag) return;
+    // Work that ends within a second shows nothing: progress is for long work.
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    if (!shown_ && elapsed < 1.0) return;
+    shown_ = true;
     const int percent = int(100.0 * double(done_) / double(total_));
     if (terminal_) {
         if (percent == lastShown_ && !final) return;
@@ -50,16 +54,12 @@ void Progress::draw(bool final)
         std::string bar(std::size_t(filled), '#');
         bar.append(std::size_t(width - filled), '.');
         std::fprintf(stderr, "\r%s [%s] %3d%%", label_.c_str(), bar.c_str(), percent);
-        if (final) {
-            const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-            std::fprintf(stderr, " %.2f s\n", s);
-        }
+        if (final) std::fprintf(stderr, " %.1f s\n", elapsed);
         std::fflush(stderr);
     } else {
         const int decile = percent / 10;
         if (final) {
-            const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-            std::fprintf(stderr, "%s: done in %.2f s\n", label_.c_str(), s);
+            std::fprintf(stderr, "%s: done in %.1f s\n", label_.c_str(), elapsed);
         } else if (decile > lastShown_ && decile < 10) {
             lastShown_ = decile;
             std::fprintf(stderr, "%s: %d%%\n", label_.c_str(), decile * 10);

@@ -1,7 +1,8 @@
 #pragma once
 /// \file progress.h
 /// Progress of long work on stderr: a bar on a terminal, a plain line every 10%
-/// otherwise; nothing when quiet (setQuiet). Call advance() from one thread.
+/// otherwise; nothing when quiet (setQuiet) or when the work ends within a second.
+/// Call advance() from one thread.
 #include <chrono>
 #include <cstddef>
 #include <string>
@@ -28,6 +29,7 @@ private:
     std::string label_;
     std::size_t total_, done_ = 0;
     int lastShown_ = -1;
+    bool shown_ = false;
     bool terminal_;
     std::chrono::steady_clock::time_point start_;
 };

@@ -88,7 +88,8 @@ void finishRead(openvdb::GridBase& grid, const std::string& path, const ReadOpti
 std::vector<VolumePtr> readVdbGrids(const std::string& path)
 {
     std::vector<VolumePtr> out;
-    for (const auto& g : *openAndReadAll(path)) out.push_back(toMyomeshType(g, path));
+    const openvdb::GridPtrVecPtr grids = openAndReadAll(path);
+    for (const auto& g : *grids) out.push_back(toMyomeshType(g, path));
     return out;
 }
 

@@ -27,7 +27,7 @@ struct PhantomOptions {
 struct Phantom {
     std::string kind;                            ///< "em" or "lm"
     openvdb::FloatGrid::Ptr image;               ///< the noisy, blurred image
-    openvdb::FloatGrid::Ptr cleanImage;          ///< the same before blur and noise
+    openvdb::FloatGrid::Ptr cleanImage;          ///< the blurred image before noise (what a denoiser should recover)
     openvdb::Int32Grid::Ptr labels;              ///< true labels (grid named `labels`, class names in metadata)
     std::vector<openvdb::FloatGrid::Ptr> signedDistances; ///< per structure, nm, negative inside; grid names `sdf_<class>`
     nlohmann::json truth;                        ///< the contents of truth.json
