@@ -3,6 +3,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <type_traits>
 
 namespace myomesh {
 
@@ -76,24 +77,36 @@ void GridStreamBuilder<GridT>::flush()
             origin[layout_.rowAxis] = br * kLeafDim;
             origin[layout_.sectionAxis] = bs * kLeafDim;
             auto leaf = std::make_unique<LeafT>(origin, background, false);
+            // Offsets within a leaf: x * 64 + y * 8 + z; the stride of each file axis.
+            const openvdb::Index strides[3] = {64, 8, 1};
+            const openvdb::Index colStride = strides[layout_.columnAxis], rowStride = strides[layout_.rowAxis],
+                                 secStride = strides[layout_.sectionAxis];
+            const int colBegin = std::max(c0, bc * kLeafDim), colEnd = std::min(c0 + nc, (bc + 1) * kLeafDim);
+            const int rowBegin = std::max(r0, br * kLeafDim), rowEnd = std::min(r0 + nr, (br + 1) * kLeafDim);
+            ValueT* values = nullptr;
+            if constexpr (!std::is_same_v<ValueT, bool>) values = leaf->buffer().data();
+            auto& activeMask = leaf->getValueMask();
             bool any = false;
             for (int ls = 0; ls < slabCount_; ++ls) {
                 const int s = s0 + ls;
-                for (int r8 = 0; r8 < kLeafDim; ++r8) {
-                    const int row = br * kLeafDim + r8;
-                    if (row < r0 || row >= r0 + nr) continue;
+                const openvdb::Index secOffset = openvdb::Index(s & (kLeafDim - 1)) * secStride;
+                for (int row = rowBegin; row < rowEnd; ++row) {
                     const ValueT* line = slab_.get() + std::size_t(ls) * sectionSize + std::size_t(row - r0) * std::size_t(nc);
-                    for (int c8 = 0; c8 < kLeafDim; ++c8) {
-                        const int col = bc * kLeafDim + c8;
-                        if (col < c0 || col >= c0 + nc) continue;
+                    const openvdb::Index rowOffset = secOffset + openvdb::Index(row & (kLeafDim - 1)) * rowStride;
+                    for (int col = colBegin; col < colEnd; ++col) {
                         const ValueT v = line[col - c0];
                         if (useRange && (double(v) < active_.lo || double(v) > active_.hi)) continue;
-                        openvdb::Coord ijk;
-                        ijk[layout_.columnAxis] = col;
-                        ijk[layout_.rowAxis] = row;
-                        ijk[layout_.sectionAxis] = s;
-                        if (maskAccess && !maskAccess->isValueOn(ijk)) continue;
-                        leaf->setValueOn(ijk, v);
+                        if (maskAccess) {
+                            openvdb::Coord ijk;
+                            ijk[layout_.columnAxis] = col;
+                            ijk[layout_.rowAxis] = row;
+                            ijk[layout_.sectionAxis] = s;
+                            if (!maskAccess->isValueOn(ijk)) continue;
+                        }
+                        const openvdb::Index offset = rowOffset + openvdb::Index(col & (kLeafDim - 1)) * colStride;
+                        if constexpr (std::is_same_v<ValueT, bool>) leaf->setValueOnly(offset, v);
+                        else values[offset] = v; // raw buffer: no per-voxel out-of-core check
+                        activeMask.setOn(offset);
                         any = true;
                     }
                 }
