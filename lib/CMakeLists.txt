@@ -27,3 +27,13 @@ add_library(myomesh_phantom STATIC
   phantom/em_geometry.h)
 target_link_libraries(myomesh_phantom PUBLIC myomesh_io)
 
+add_library(myomesh_preprocess STATIC
+  preprocess/estimate_noise.cc
+  preprocess/bilateral_filter.cc
+  preprocess/geometric_diffusion.cc
+  preprocess/local_contrast_enhancement.cc)
+target_link_libraries(myomesh_preprocess PUBLIC myomesh_core)
+
+add_library(myomesh_model STATIC
+  model/isovalue.cc)
+target_link_libraries(myomesh_model PUBLIC myomesh_core)

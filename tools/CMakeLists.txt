@@ -3,8 +3,13 @@ add_executable(myomesh
   myomesh/command_info.cc
   myomesh/command_convert.cc
   myomesh/command_phantom.cc
+  myomesh/command_preprocess.cc
+  myomesh/command_isovalue.cc
   myomesh/cli_common.cc)
-target_link_libraries(myomesh PRIVATE myomesh_phantom myomesh_io CLI11::CLI11)
+target_link_libraries(myomesh PRIVATE myomesh_model myomesh_preprocess myomesh_phantom myomesh_io CLI11::CLI11)
 
 add_executable(bench_read_mrc bench/bench_read_mrc.cc)
 target_link_libraries(bench_read_mrc PRIVATE myomesh_io)
+
+add_executable(bench_preprocess bench/bench_preprocess.cc bench/bench_common.cc)
+target_link_libraries(bench_preprocess PRIVATE myomesh_preprocess myomesh_core)

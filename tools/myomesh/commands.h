@@ -7,5 +7,8 @@ namespace myomesh::cli {
 Command addInfoCommand(CLI::App& app, CommonFlags& flags);
 Command addConvertCommand(CLI::App& app, CommonFlags& flags);
 Command addPhantomCommand(CLI::App& app, CommonFlags& flags);
+Command addIsovalueCommand(CLI::App& app, CommonFlags& flags);
+/// enhance, bilateral, diffuse, preprocess
+std::vector<Command> addPreprocessCommands(CLI::App& app, CommonFlags& flags);
 
 } // namespace myomesh::cli

@@ -30,7 +30,9 @@ int main(int argc, char** argv)
         cli::addInfoCommand(app, flags),
         cli::addConvertCommand(app, flags),
         cli::addPhantomCommand(app, flags),
+        cli::addIsovalueCommand(app, flags),
     };
+    for (auto& c : cli::addPreprocessCommands(app, flags)) commands.push_back(c);
 
     try {
         app.parse(argc, argv);

@@ -1,0 +1,11 @@
+# The ITK peers of the benchmarks (Debian libinsighttoolkit5-dev); built by run_preprocess.sh only.
+cmake_minimum_required(VERSION 3.18)
+project(myomesh_bench_peers C CXX)
+set(CMAKE_CXX_STANDARD 17)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+find_package(ITK REQUIRED COMPONENTS ITKCommon ITKIOImageBase ITKIOMeta ITKImageFeature ITKAnisotropicSmoothing ITKFastMarching)
+include(${ITK_USE_FILE})
+add_executable(itk_peers itk_peers.cc)
+target_link_libraries(itk_peers ${ITK_LIBRARIES})
