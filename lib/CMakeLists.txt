@@ -34,6 +34,12 @@ add_library(myomesh_preprocess STATIC
   preprocess/local_contrast_enhancement.cc)
 target_link_libraries(myomesh_preprocess PUBLIC myomesh_core)
 
+add_library(myomesh_segment STATIC
+  segment/seeds.cc
+  segment/multi_seeded_fast_marching.cc
+  segment/segment_em_dyad.cc)
+target_link_libraries(myomesh_segment PUBLIC myomesh_core)
+
 add_library(myomesh_model STATIC
   model/isovalue.cc)
 target_link_libraries(myomesh_model PUBLIC myomesh_core)

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <fstream>
+#include <map>
 
 using namespace myomesh::test;
 
@@ -151,4 +152,34 @@ TEST(Cli, PhantomWritesTheFileContract)
     ASSERT_EQ(r.exitCode, 0) << r.err;
     EXPECT_TRUE(fileExists(dir.file("lm/image.tif")));
     EXPECT_EQ(runMyomesh("phantom em --out '" + dir.file("em") + "' --scale 0").exitCode, 1);
+}
+
+TEST(Cli, PreprocessThenSegmentTheEmPhantom)
+{
+    ScratchDir dir;
+    ASSERT_EQ(runMyomesh("phantom em --out '" + dir.file("em") + "' --quiet").exitCode, 0);
+    CommandResult r = runMyomesh("bilateral '" + dir.file("em/image.mrc") + "' -o '" + dir.file("b.vdb") + "' --json --quiet");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    auto b = nlohmann::json::parse(r.out);
+    EXPECT_GT(b["sigma_range"].get<double>(), 0.0);
+    EXPECT_LT(b["noise_sigma_output"].get<double>(), 0.5 * b["noise_sigma_input"].get<double>());
+
+    r = runMyomesh("segment '" + dir.file("b.vdb") + "' --preset em-dyad -o '" + dir.file("labels.vdb") + "' --json --quiet");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    auto seg = nlohmann::json::parse(r.out);
+    std::ifstream in(dir.file("em/truth.json"));
+    auto truth = nlohmann::json::parse(in);
+    std::map<std::string, double> trueVolume;
+    for (const auto& c : truth["classes"]) trueVolume[c["name"]] = c["volume_nm3"];
+    ASSERT_EQ(seg["classes"].size(), 2u);
+    for (const auto& c : seg["classes"]) {
+        const std::string name = c["name"];
+        ASSERT_TRUE(name == "ttubule" || name == "jsr") << name;
+        EXPECT_NEAR(c["volume_nm3"].get<double>(), trueVolume[name], 0.15 * trueVolume[name]) << name;
+    }
+    EXPECT_TRUE(fileExists(dir.file("labels.vdb")));
+    EXPECT_EQ(runMyomesh("segment '" + dir.file("b.vdb") + "' -o '" + dir.file("x.vdb") + "'").exitCode, 1);
+    EXPECT_FALSE(fileExists(dir.file("x.vdb")));
+    EXPECT_EQ(runMyomesh("diffuse '" + dir.file("b.vdb") + "' -o '" + dir.file("d.vdb") + "' --iterations 0").exitCode, 1);
+    EXPECT_FALSE(fileExists(dir.file("d.vdb")));
 }

@@ -33,6 +33,7 @@ int main(int argc, char** argv)
         cli::addIsovalueCommand(app, flags),
     };
     for (auto& c : cli::addPreprocessCommands(app, flags)) commands.push_back(c);
+    for (auto& c : cli::addSegmentCommands(app, flags)) commands.push_back(c);
 
     try {
         app.parse(argc, argv);
