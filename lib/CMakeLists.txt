@@ -40,6 +40,15 @@ add_library(myomesh_segment STATIC
   segment/segment_em_dyad.cc)
 target_link_libraries(myomesh_segment PUBLIC myomesh_core)
 
+add_library(myomesh_skeleton STATIC
+  skeleton/simple_point.cc
+  skeleton/betti_numbers.cc
+  skeleton/thin.cc
+  skeleton/skeleton_graph.cc
+  skeleton/skeleton_statistics.cc
+  skeleton/read_mask.cc)
+target_link_libraries(myomesh_skeleton PUBLIC myomesh_io)
+
 add_library(myomesh_model STATIC
   model/isovalue.cc)
 target_link_libraries(myomesh_model PUBLIC myomesh_core)

@@ -7,7 +7,7 @@ include(GoogleTest)
 foreach(src ${test_sources})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src} test_support.cc)
-  target_link_libraries(${name} PRIVATE myomesh_model myomesh_segment myomesh_preprocess myomesh_phantom myomesh_io GTest::gtest GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE myomesh_model myomesh_skeleton myomesh_segment myomesh_preprocess myomesh_phantom myomesh_io GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     MYOMESH_SHARED_DATA="${MYOMESH_SHARED_DATA}"
     MYOMESH_BINARY="$<TARGET_FILE:myomesh>")
