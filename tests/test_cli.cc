@@ -183,3 +183,27 @@ TEST(Cli, PreprocessThenSegmentTheEmPhantom)
     EXPECT_EQ(runMyomesh("diffuse '" + dir.file("b.vdb") + "' -o '" + dir.file("d.vdb") + "' --iterations 0").exitCode, 1);
     EXPECT_FALSE(fileExists(dir.file("d.vdb")));
 }
+
+TEST(Cli, SkeletonOfTheLmPhantomMatchesItsTruth)
+{
+    ScratchDir dir;
+    ASSERT_EQ(runMyomesh("phantom lm --out '" + dir.file("lm") + "' --seed 1 --quiet").exitCode, 0);
+    CommandResult r = runMyomesh("skeleton '" + dir.file("lm/labels.vdb") + "' --label 1 -o '" + dir.file("skel.vdb") +
+                                 "' --prune 250 --merge-junctions 250 --branches '" + dir.file("b.csv") +
+                                 "' --swc '" + dir.file("s.swc") + "' --histograms '" + dir.file("h_") + "' --json --quiet");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    auto j = nlohmann::json::parse(r.out);
+    std::ifstream in(dir.file("lm/truth.json"));
+    auto truth = nlohmann::json::parse(in);
+    EXPECT_NEAR(j["total_length_nm"].get<double>(), truth["total_length_nm"].get<double>(),
+                0.03 * truth["total_length_nm"].get<double>());
+    EXPECT_EQ(j["junctions"], truth["junctions"]);
+    EXPECT_EQ(j["input_betti"], j["skeleton_betti"]);
+    for (const char* f : {"skel.vdb", "b.csv", "s.swc", "h_orientation.svg", "h_length.csv"}) EXPECT_TRUE(fileExists(dir.file(f))) << f;
+
+    // A grey-level image where a mask is expected.
+    r = runMyomesh("skeleton '" + dir.file("lm/image.tif") + "' -o '" + dir.file("bad.vdb") + "'");
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.err.find("grey-level"), std::string::npos) << r.err;
+    EXPECT_FALSE(fileExists(dir.file("bad.vdb")));
+}

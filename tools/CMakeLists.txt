@@ -6,8 +6,9 @@ add_executable(myomesh
   myomesh/command_preprocess.cc
   myomesh/command_isovalue.cc
   myomesh/command_segment.cc
+  myomesh/command_skeleton.cc
   myomesh/cli_common.cc)
-target_link_libraries(myomesh PRIVATE myomesh_segment myomesh_model myomesh_preprocess myomesh_phantom myomesh_io CLI11::CLI11)
+target_link_libraries(myomesh PRIVATE myomesh_skeleton myomesh_segment myomesh_model myomesh_preprocess myomesh_phantom myomesh_io CLI11::CLI11)
 
 add_executable(bench_read_mrc bench/bench_read_mrc.cc)
 target_link_libraries(bench_read_mrc PRIVATE myomesh_io)

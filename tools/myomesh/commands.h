@@ -10,6 +10,7 @@ Command addPhantomCommand(CLI::App& app, CommonFlags& flags);
 Command addIsovalueCommand(CLI::App& app, CommonFlags& flags);
 /// enhance, bilateral, diffuse, preprocess
 std::vector<Command> addPreprocessCommands(CLI::App& app, CommonFlags& flags);
+Command addSkeletonCommand(CLI::App& app, CommonFlags& flags);
 /// seeds, segment
 std::vector<Command> addSegmentCommands(CLI::App& app, CommonFlags& flags);
 

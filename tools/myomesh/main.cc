@@ -31,6 +31,7 @@ int main(int argc, char** argv)
         cli::addConvertCommand(app, flags),
         cli::addPhantomCommand(app, flags),
         cli::addIsovalueCommand(app, flags),
+        cli::addSkeletonCommand(app, flags),
     };
     for (auto& c : cli::addPreprocessCommands(app, flags)) commands.push_back(c);
     for (auto& c : cli::addSegmentCommands(app, flags)) commands.push_back(c);
