@@ -207,3 +207,20 @@ TEST(Cli, SkeletonOfTheLmPhantomMatchesItsTruth)
     EXPECT_NE(r.err.find("grey-level"), std::string::npos) << r.err;
     EXPECT_FALSE(fileExists(dir.file("bad.vdb")));
 }
+
+TEST(Cli, RealTiffRoundTripThroughVdbKeepsValuesDimsAndVoxelSize)
+{
+    const std::string data = sharedDataDir();
+    if (data.empty()) GTEST_SKIP() << "../shared/data is absent";
+    ScratchDir dir;
+    const std::string tif = data + "/cryoet/13pf_MT.tif";
+    ASSERT_EQ(runMyomesh("convert '" + tif + "' '" + dir.file("mt.vdb") + "' --quiet").exitCode, 0);
+    ASSERT_EQ(runMyomesh("convert '" + dir.file("mt.vdb") + "' '" + dir.file("mt.tif") + "' --dtype uint8 --quiet").exitCode, 0);
+    auto a = nlohmann::json::parse(runMyomesh("info '" + tif + "' --json").out);
+    auto b = nlohmann::json::parse(runMyomesh("info '" + dir.file("mt.tif") + "' --json").out);
+    EXPECT_EQ(a["dims"], nlohmann::json::array({94, 206, 36}));
+    EXPECT_EQ(b["dims"], a["dims"]);
+    for (int i = 0; i < 3; ++i) EXPECT_NEAR(b["voxel_size_nm"][i].get<double>(), 1.052, 1e-6);
+    EXPECT_EQ(b["dtype"], "uint8");
+    for (const char* k : {"min", "max", "mean", "std"}) EXPECT_DOUBLE_EQ(b[k].get<double>(), a[k].get<double>()) << k;
+}

@@ -15,3 +15,6 @@ target_link_libraries(bench_read_mrc PRIVATE myomesh_io)
 
 add_executable(bench_preprocess bench/bench_preprocess.cc bench/bench_common.cc)
 target_link_libraries(bench_preprocess PRIVATE myomesh_preprocess myomesh_core)
+
+add_executable(bench_segment bench/bench_segment.cc bench/bench_common.cc)
+target_link_libraries(bench_segment PRIVATE myomesh_segment myomesh_preprocess myomesh_phantom myomesh_io)

@@ -10,6 +10,7 @@
 
 #include <chrono>
 #include <cstdlib>
+#include <string>
 #include <iostream>
 
 using Image = itk::Image<float, 3>;
@@ -21,9 +22,10 @@ static double since(std::chrono::steady_clock::time_point t0)
 
 int main(int argc, char** argv)
 {
-    if (argc < 2) { std::cerr << "usage: itk_peers VOLUME.mhd [threads] [diffusion-iterations]\n"; return 2; }
+    if (argc < 2) { std::cerr << "usage: itk_peers VOLUME.mhd [threads] [diffusion-iterations] [filters|fast-marching]\n"; return 2; }
     const int threads = argc > 2 ? std::atoi(argv[2]) : 2;
     const int iterations = argc > 3 ? std::atoi(argv[3]) : 5;
+    const bool filters = !(argc > 4 && std::string(argv[4]) == "fast-marching");
     itk::MultiThreaderBase::SetGlobalDefaultNumberOfThreads(threads);
     auto reader = itk::ImageFileReader<Image>::New();
     reader->SetFileName(argv[1]);
@@ -31,7 +33,7 @@ int main(int argc, char** argv)
     Image::Pointer image = reader->GetOutput();
 
     std::cout << "{\n  \"threads\": " << threads << ",\n";
-    {
+    if (filters) {
         auto f = itk::BilateralImageFilter<Image, Image>::New();
         f->SetInput(image);
         f->SetDomainSigma(1.0);
@@ -41,7 +43,7 @@ int main(int argc, char** argv)
         f->Update();
         std::cout << "  \"bilateral_seconds\": " << since(t0) << ",\n";
     }
-    {
+    if (filters) {
         auto f = itk::CurvatureAnisotropicDiffusionImageFilter<Image, Image>::New();
         f->SetInput(image);
         f->SetNumberOfIterations(iterations);
