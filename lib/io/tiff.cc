@@ -5,6 +5,7 @@
 #include "core/progress.h"
 #include "core/volume.h"
 #include "io/grid_stream_builder.h"
+#include "io/write_support.h"
 
 #include <myomesh/version.h>
 
@@ -30,6 +31,12 @@
 namespace myomesh {
 
 namespace {
+
+using io_detail::checkFits;
+using io_detail::formatNumber;
+using io_detail::scanValues;
+using io_detail::valueOrBackground;
+using io_detail::ValueRange;
 
 namespace fs = std::filesystem;
 
@@ -72,13 +79,6 @@ struct TiffCloser {
     }
 };
 using TiffPtr = std::unique_ptr<TIFF, TiffCloser>;
-
-std::string formatNumber(double v, int digits = 10)
-{
-    char buffer[64];
-    std::snprintf(buffer, sizeof buffer, "%.*g", digits, v);
-    return buffer;
-}
 
 /// Rounds to \p digits significant digits (undoes the float precision of resolution tags).
 double roundSignificant(double v, int digits)
@@ -586,56 +586,6 @@ VolumePtr readTiff(const std::string& path, const ReadOptions& options)
 
 namespace {
 
-/// The value of an active voxel, the background for an inactive one.
-template <typename AccessorT, typename ValueT>
-inline ValueT valueOrBackground(AccessorT& access, const openvdb::Coord& ijk, ValueT background)
-{
-    ValueT v;
-    return access.probeValue(ijk, v) ? v : background;
-}
-
-struct ValueRange {
-    double min = std::numeric_limits<double>::infinity();
-    double max = -std::numeric_limits<double>::infinity();
-    bool nonFinite = false;
-    void add(double v)
-    {
-        if (!std::isfinite(v)) {
-            nonFinite = true;
-            return;
-        }
-        min = std::min(min, v);
-        max = std::max(max, v);
-    }
-    void join(const ValueRange& o)
-    {
-        min = std::min(min, o.min);
-        max = std::max(max, o.max);
-        nonFinite = nonFinite || o.nonFinite;
-    }
-};
-
-/// Range of all values in \p box (inactive voxels count as background).
-template <typename GridT>
-ValueRange scanValues(const GridT& grid, const openvdb::CoordBBox& box)
-{
-    return tbb::parallel_reduce(
-        tbb::blocked_range<int>(box.min().z(), box.max().z() + 1), ValueRange(),
-        [&](const tbb::blocked_range<int>& r, ValueRange range) {
-            auto access = grid.getConstAccessor();
-            const auto background = grid.background();
-            for (int z = r.begin(); z != r.end(); ++z)
-                for (int y = box.min().y(); y <= box.max().y(); ++y)
-                    for (int x = box.min().x(); x <= box.max().x(); ++x)
-                        range.add(double(valueOrBackground(access, openvdb::Coord(x, y, z), background)));
-            return range;
-        },
-        [](ValueRange a, const ValueRange& b) {
-            a.join(b);
-            return a;
-        });
-}
-
 template <typename S, typename V>
 inline S toSample(V v, bool boolAs255)
 {
@@ -667,28 +617,6 @@ void fillSection(const GridT& grid, const openvdb::CoordBBox& box, int z, bool b
                                                        boolAs255);
                           }
                       });
-}
-
-void checkFits(const std::string& path, SampleType type, const ValueRange& range)
-{
-    if (isFloatSample(type)) return;
-    double lo = 0, hi = 0;
-    switch (type) {
-    case SampleType::Int8: lo = -128; hi = 127; break;
-    case SampleType::UInt8: lo = 0; hi = 255; break;
-    case SampleType::Int16: lo = -32768; hi = 32767; break;
-    case SampleType::UInt16: lo = 0; hi = 65535; break;
-    case SampleType::Int32: lo = -2147483648.0; hi = 2147483647.0; break;
-    case SampleType::UInt32: lo = 0; hi = 4294967295.0; break;
-    default: break;
-    }
-    if (range.nonFinite)
-        throw Error(path, "the volume has NaN or Inf values, which cannot be written as " + sampleTypeName(type));
-    if (range.min > range.max) return; // no values
-    if (std::round(range.min) < lo || std::round(range.max) > hi)
-        throw Error(path, "values from " + formatNumber(range.min, 7) + " to " + formatNumber(range.max, 7) +
-                              " do not fit " + sampleTypeName(type) + " (" + formatNumber(lo) + " to " +
-                              formatNumber(hi) + "); choose a wider sample type");
 }
 
 std::string oneLine(std::string s)
