@@ -1,5 +1,6 @@
 #include "core/volume_statistics.h"
 
+#include "core/leaf_list.h"
 #include "core/volume.h"
 
 #include <tbb/parallel_for.h>
@@ -40,9 +41,7 @@ template <typename GridT>
 VolumeStatistics statisticsOf(const GridT& grid)
 {
     using TreeT = typename GridT::TreeType;
-    std::vector<const typename TreeT::LeafNodeType*> leaves;
-    leaves.reserve(grid.tree().leafCount());
-    for (auto it = grid.tree().cbeginLeaf(); it; ++it) leaves.push_back(&*it);
+    const auto leaves = constLeaves(grid.tree());
 
     std::vector<Partial> partials(leaves.size());
     tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size()), [&](const tbb::blocked_range<size_t>& r) {

@@ -5,6 +5,8 @@
 /// intensity range and the checks every filter makes on its input.
 #include "core/error.h"
 
+#include "core/leaf_list.h"
+
 #include <openvdb/openvdb.h>
 #include <tbb/parallel_for.h>
 
@@ -15,25 +17,8 @@
 
 namespace myomesh::preprocess_detail {
 
-/// Leaves of a tree in the tree's own (deterministic) order. Two trees with the same
-/// topology list their leaves in the same order, so index i names the same leaf in both.
-template <typename TreeT>
-std::vector<const typename TreeT::LeafNodeType*> constLeaves(const TreeT& tree)
-{
-    std::vector<const typename TreeT::LeafNodeType*> leaves;
-    leaves.reserve(tree.leafCount());
-    for (auto it = tree.cbeginLeaf(); it; ++it) leaves.push_back(&*it);
-    return leaves;
-}
-
-template <typename TreeT>
-std::vector<typename TreeT::LeafNodeType*> mutableLeaves(TreeT& tree)
-{
-    std::vector<typename TreeT::LeafNodeType*> leaves;
-    leaves.reserve(tree.leafCount());
-    for (auto it = tree.beginLeaf(); it; ++it) leaves.push_back(&*it);
-    return leaves;
-}
+using myomesh::constLeaves;
+using myomesh::mutableLeaves;
 
 /// The output grid of a filter: a deep copy of the input (same transform, name and
 /// metadata, file_min/file_max included) with active tiles turned into leaf voxels, so

@@ -2,6 +2,8 @@
 /// \file segment_common.h
 /// Internal helpers of the segmentation stage (not part of the public interface): leaf
 /// lists, a deterministic linear voxel key, the 6- and 26-neighbourhoods, number formatting.
+#include "core/leaf_list.h"
+
 #include <openvdb/openvdb.h>
 
 #include <array>
@@ -12,24 +14,8 @@
 
 namespace myomesh::segment_detail {
 
-/// Leaves of a tree in the tree's own (deterministic) order.
-template <typename TreeT>
-std::vector<const typename TreeT::LeafNodeType*> constLeaves(const TreeT& tree)
-{
-    std::vector<const typename TreeT::LeafNodeType*> leaves;
-    leaves.reserve(tree.leafCount());
-    for (auto it = tree.cbeginLeaf(); it; ++it) leaves.push_back(&*it);
-    return leaves;
-}
-
-template <typename TreeT>
-std::vector<typename TreeT::LeafNodeType*> mutableLeaves(TreeT& tree)
-{
-    std::vector<typename TreeT::LeafNodeType*> leaves;
-    leaves.reserve(tree.leafCount());
-    for (auto it = tree.beginLeaf(); it; ++it) leaves.push_back(&*it);
-    return leaves;
-}
+using myomesh::constLeaves;
+using myomesh::mutableLeaves;
 
 /// Linear index of a voxel in a box (x fastest, then y, then z): a total order that is the
 /// same whatever the tree layout. The box is padded by 2 voxels on every side, so the
