@@ -1,0 +1,61 @@
+#pragma once
+/// \file mesh_quality.h
+/// The quality report of a triangle mesh (docs/cli.md `quality` fields): angles,
+/// topology (boundary and non-manifold edges, components, genus from the Euler
+/// characteristic), self-intersections (a bounding-volume hierarchy of triangles and exact
+/// triangle-triangle tests on TetGen's robust orient3d), area and enclosed volume.
+#include "core/provenance.h"
+#include "mesh/triangle_mesh.h"
+
+#include <nlohmann/json.hpp>
+
+#include <cstddef>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace myomesh {
+
+struct MeshQuality {
+    std::size_t vertices = 0, triangles = 0;
+    double minAngleDeg = 0, maxAngleDeg = 0;
+    std::size_t anglesBelow15 = 0, anglesAbove150 = 0;
+    std::size_t boundaryEdges = 0, nonmanifoldEdges = 0;
+    std::size_t selfIntersections = 0; ///< intersecting pairs of triangles (neighbours: only real overlaps)
+    std::size_t components = 0;        ///< edge-connected components
+    long genus = 0;                    ///< sum over closed components of (2 - chi) / 2
+    double area = 0;                   ///< nm^2
+    double volume = 0;                 ///< nm^3, signed: positive for outward normals
+    std::size_t degenerateTriangles = 0; ///< zero area
+    std::vector<std::size_t> angleHistogram; ///< 180 bins of one degree (every corner angle)
+};
+
+struct MeshQualityOptions {
+    bool selfIntersections = true; ///< the test costs about as much as the rest together
+};
+
+/// Computes every field of MeshQuality for \p mesh (indices must be in range; throws
+/// Error("mesh", ...) otherwise). Self-intersections are counted only when
+/// \p options.selfIntersections is set (0 otherwise); the count does not depend on the
+/// number of threads.
+MeshQuality computeMeshQuality(const TriangleMesh& mesh, const MeshQualityOptions& options = {});
+
+/// The `quality` object of docs/cli.md plus `degenerate_triangles` (histogram left out).
+nlohmann::json qualityJson(const MeshQuality& quality);
+
+/// Pairs (i, j), i < j, sorted, of triangles that intersect other than in a shared vertex
+/// or edge (exact test; degenerate triangles are left out, they are counted separately).
+std::vector<std::pair<int, int>> findSelfIntersections(const TriangleMesh& mesh);
+
+/// Signed enclosed volume (divergence theorem; nm^3 for nm coordinates).
+double enclosedVolume(const TriangleMesh& mesh);
+
+/// Writes the corner-angle histogram of \p quality as CSV: a `#` provenance line, then
+/// `angle_deg_low,angle_deg_high,count`, one row per one-degree bin. Atomic.
+void writeAngleHistogramCsv(const std::string& path, const MeshQuality& quality, const Provenance& provenance);
+
+/// Writes the corner-angle histogram as a self-contained SVG bar chart with axes, labels
+/// and \p title. Atomic.
+void writeAngleHistogramSvg(const std::string& path, const MeshQuality& quality, const std::string& title);
+
+} // namespace myomesh

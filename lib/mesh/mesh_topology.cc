@@ -1,0 +1,140 @@
+#include "mesh/mesh_topology.h"
+
+#include <algorithm>
+#include <map>
+#include <numeric>
+#include <unordered_map>
+
+namespace myomesh {
+
+namespace {
+
+int findRoot(std::vector<int>& parent, int i)
+{
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+}
+
+double signedVolume(const Vec3& a, const Vec3& b, const Vec3& c) { return (a | (b % c)) / 6.0; }
+
+} // namespace
+
+std::vector<int> triangleComponents(const TriangleMesh& mesh, int* count)
+{
+    const std::size_t n = mesh.triangles.size();
+    std::vector<int> parent(n);
+    std::iota(parent.begin(), parent.end(), 0);
+    // Sort the (edge, triangle) list so triangles on one edge are adjacent.
+    std::vector<std::pair<std::uint64_t, int>> edges;
+    edges.reserve(3 * n);
+    for (std::size_t t = 0; t < n; ++t)
+        for (int k = 0; k < 3; ++k) {
+            const std::uint64_t a = std::uint32_t(mesh.triangles[t][k]), b = std::uint32_t(mesh.triangles[t][(k + 1) % 3]);
+            edges.push_back({std::min(a, b) << 32 | std::max(a, b), int(t)});
+        }
+    std::sort(edges.begin(), edges.end());
+    for (std::size_t k = 1; k < edges.size(); ++k)
+        if (edges[k].first == edges[k - 1].first) {
+            const int a = findRoot(parent, edges[k].second), b = findRoot(parent, edges[k - 1].second);
+            if (a != b) parent[std::max(a, b)] = std::min(a, b);
+        }
+    std::vector<int> component(n, -1), id(n, -1);
+    int next = 0;
+    for (std::size_t t = 0; t < n; ++t) {
+        const int root = findRoot(parent, int(t));
+        if (id[root] < 0) id[root] = next++;
+        component[t] = id[root];
+    }
+    if (count) *count = next;
+    return component;
+}
+
+std::size_t removeSmallComponents(TriangleMesh& mesh, double minVolume, double* removedVolume)
+{
+    int count = 0;
+    const std::vector<int> component = triangleComponents(mesh, &count);
+    std::vector<double> volume(count, 0.0);
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+        const Triangle& f = mesh.triangles[t];
+        volume[component[t]] += signedVolume(mesh.vertices[f[0]], mesh.vertices[f[1]], mesh.vertices[f[2]]);
+    }
+    std::vector<bool> remove(count, false);
+    std::size_t removed = 0;
+    for (int c = 0; c < count; ++c)
+        if (std::abs(volume[c]) < minVolume) {
+            remove[c] = true;
+            ++removed;
+            if (removedVolume) *removedVolume += std::abs(volume[c]);
+        }
+    if (removed == 0) return 0;
+    TriangleMesh kept;
+    kept.vertices = mesh.vertices;
+    const bool markers = !mesh.markers.empty();
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
+        if (!remove[component[t]]) {
+            kept.triangles.push_back(mesh.triangles[t]);
+            if (markers) kept.markers.push_back(mesh.markers[t]);
+        }
+    removeUnusedVertices(kept);
+    mesh = std::move(kept);
+    return removed;
+}
+
+std::size_t weldIdenticalVertices(TriangleMesh& mesh)
+{
+    std::map<std::array<double, 3>, int> first;
+    std::vector<int> remap(mesh.vertices.size());
+    std::size_t merged = 0;
+    for (std::size_t v = 0; v < mesh.vertices.size(); ++v) {
+        const Vec3& p = mesh.vertices[v];
+        const auto [it, inserted] = first.emplace(std::array<double, 3>{p[0], p[1], p[2]}, int(v));
+        remap[v] = it->second;
+        if (!inserted) ++merged;
+    }
+    if (merged == 0) return 0;
+    for (Triangle& t : mesh.triangles)
+        for (int& i : t) i = remap[i];
+    removeUnusedVertices(mesh);
+    return merged;
+}
+
+std::size_t removeDegenerateTriangles(TriangleMesh& mesh)
+{
+    std::size_t kept = 0;
+    const bool markers = !mesh.markers.empty();
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+        const Triangle& f = mesh.triangles[t];
+        if (f[0] == f[1] || f[1] == f[2] || f[2] == f[0]) continue;
+        mesh.triangles[kept] = f;
+        if (markers) mesh.markers[kept] = mesh.markers[t];
+        ++kept;
+    }
+    const std::size_t removed = mesh.triangles.size() - kept;
+    mesh.triangles.resize(kept);
+    if (markers) mesh.markers.resize(kept);
+    return removed;
+}
+
+void removeUnusedVertices(TriangleMesh& mesh)
+{
+    std::vector<int> remap(mesh.vertices.size(), -1);
+    for (const Triangle& t : mesh.triangles)
+        for (int i : t) remap[i] = 0;
+    int next = 0;
+    std::vector<Vec3> vertices;
+    for (std::size_t v = 0; v < remap.size(); ++v)
+        if (remap[v] == 0) {
+            remap[v] = next++;
+            vertices.push_back(mesh.vertices[v]);
+        }
+    for (Triangle& t : mesh.triangles)
+        for (int& i : t) i = remap[i];
+    mesh.vertices = std::move(vertices);
+}
+
+void flipOrientation(TriangleMesh& mesh)
+{
+    for (Triangle& t : mesh.triangles) std::swap(t[1], t[2]);
+}
+
+} // namespace myomesh

@@ -1,0 +1,19 @@
+#include "mesh/triangle_mesh.h"
+
+namespace myomesh {
+
+void appendMesh(TriangleMesh& mesh, const TriangleMesh& other)
+{
+    const int offset = static_cast<int>(mesh.vertices.size());
+    const bool withMarkers = !mesh.markers.empty() || !other.markers.empty();
+    if (withMarkers) mesh.markers.resize(mesh.triangles.size(), 0);
+    mesh.vertices.insert(mesh.vertices.end(), other.vertices.begin(), other.vertices.end());
+    for (const Triangle& t : other.triangles)
+        mesh.triangles.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
+    if (withMarkers) {
+        if (other.markers.empty()) mesh.markers.resize(mesh.triangles.size(), 0);
+        else mesh.markers.insert(mesh.markers.end(), other.markers.begin(), other.markers.end());
+    }
+}
+
+} // namespace myomesh

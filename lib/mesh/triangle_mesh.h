@@ -1,0 +1,35 @@
+#pragma once
+/// \file triangle_mesh.h
+/// The surface mesh of myomesh: an indexed triangle list with coordinates in nm.
+/// Readers, writers, the quality report and TetGen input work on it; quality improvement
+/// converts it to an OpenMesh half-edge mesh and back (mesh/openmesh_convert.h).
+#include <OpenMesh/Core/Geometry/VectorT.hh>
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace myomesh {
+
+using Vec3 = OpenMesh::Vec3d;
+using Triangle = std::array<int, 3>;
+
+/// Triangles wind counter-clockwise seen from outside, so normals point out of the
+/// enclosed volume. \c markers is empty or holds one integer per triangle (a surface id,
+/// carried into TetGen face markers and MCell surface regions).
+struct TriangleMesh {
+    std::vector<Vec3> vertices;
+    std::vector<Triangle> triangles;
+    std::vector<int> markers;
+
+    std::size_t vertexCount() const { return vertices.size(); }
+    std::size_t triangleCount() const { return triangles.size(); }
+    bool empty() const { return triangles.empty(); }
+};
+
+/// Appends \p other to \p mesh (indices shifted). When either side has markers the
+/// result has them, with 0 for the triangles of the side that had none.
+void appendMesh(TriangleMesh& mesh, const TriangleMesh& other);
+
+} // namespace myomesh
