@@ -2,7 +2,7 @@
 /// \file triangle_mesh.h
 /// The surface mesh of myomesh: an indexed triangle list with coordinates in nm.
 /// Readers, writers, the quality report and TetGen input work on it; quality improvement
-/// converts it to an OpenMesh half-edge mesh and back (mesh/openmesh_convert.h).
+/// converts it to an OpenMesh half-edge mesh and back (inside mesh/improve_mesh.cc).
 #include <OpenMesh/Core/Geometry/VectorT.hh>
 
 #include <array>

@@ -1,0 +1,854 @@
+#include "mesh/improve_mesh.h"
+
+#include "core/error.h"
+#include "mesh/mesh_quality.h"
+
+#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace myomesh {
+namespace {
+
+struct MeshTraits : OpenMesh::DefaultTraits {
+    using Point = OpenMesh::Vec3d;
+    using Normal = OpenMesh::Vec3d;
+    VertexAttributes(OpenMesh::Attributes::Status);
+    EdgeAttributes(OpenMesh::Attributes::Status);
+    FaceAttributes(OpenMesh::Attributes::Status);
+    HalfedgeAttributes(OpenMesh::Attributes::PrevHalfedge | OpenMesh::Attributes::Status);
+};
+using HalfEdgeMesh = OpenMesh::TriMesh_ArrayKernelT<MeshTraits>;
+using VH = OpenMesh::VertexHandle;
+using FH = OpenMesh::FaceHandle;
+using HH = OpenMesh::HalfedgeHandle;
+using EH = OpenMesh::EdgeHandle;
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDeg = kPi / 180;
+
+double angleBetween(const Vec3& u, const Vec3& v) { return std::atan2(OpenMesh::cross(u, v).norm(), OpenMesh::dot(u, v)); }
+
+/// Normalised corner quality: 1 exactly at the min or max angle target, above 1 inside,
+/// so "every corner >= 1" is the stopping test and one number ranks flips and moves.
+struct AngleScale {
+    double minAngle, maxAngle; // radians
+    double corner(double a) const { return std::min(a / minAngle, (kPi - a) / (kPi - maxAngle)); }
+    double triangle(const Vec3& a, const Vec3& b, const Vec3& c) const
+    {
+        const double A = angleBetween(b - a, c - a), B = angleBetween(c - b, a - b);
+        return std::min({corner(A), corner(B), corner(kPi - A - B)});
+    }
+};
+
+void triangleAngles(const Vec3& a, const Vec3& b, const Vec3& c, double& lo, double& hi)
+{
+    const double A = angleBetween(b - a, c - a), B = angleBetween(c - b, a - b), C = kPi - A - B;
+    lo = std::min({lo, A, B, C});
+    hi = std::max({hi, A, B, C});
+}
+
+Vec3 faceCross(const Vec3& a, const Vec3& b, const Vec3& c) { return OpenMesh::cross(b - a, c - a); }
+
+// ---------------------------------------------------------------------------------------
+// Validation: everything OpenMesh's add_face would silently mangle is an error with counts.
+
+void validateSurface(const TriangleMesh& mesh, const std::string& subject)
+{
+    if (mesh.triangles.empty()) throw Error(subject, "empty mesh: no triangles to improve");
+    if (!mesh.markers.empty() && mesh.markers.size() != mesh.triangles.size())
+        throw Error(subject, "has " + std::to_string(mesh.markers.size()) + " markers for " +
+                                 std::to_string(mesh.triangles.size()) + " triangles");
+    const long n = static_cast<long>(mesh.vertices.size());
+    std::size_t badIndex = 0, degenerate = 0, nonFinite = 0;
+    for (const Triangle& t : mesh.triangles) {
+        if (t[0] < 0 || t[1] < 0 || t[2] < 0 || t[0] >= n || t[1] >= n || t[2] >= n) ++badIndex;
+        else if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) ++degenerate;
+    }
+    for (const Vec3& p : mesh.vertices)
+        if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) ++nonFinite;
+    if (badIndex || degenerate || nonFinite)
+        throw Error(subject, std::to_string(badIndex) + " triangles with vertex indices out of range, " +
+                                 std::to_string(degenerate) + " with a repeated vertex, " +
+                                 std::to_string(nonFinite) + " non-finite vertex coordinates");
+
+    // Directed edges sorted by undirected key: counts give boundary / non-manifold /
+    // inconsistently oriented edges.
+    struct DirEdge {
+        int lo, hi;
+        bool forward;
+    };
+    std::vector<DirEdge> edges;
+    edges.reserve(mesh.triangles.size() * 3);
+    for (const Triangle& t : mesh.triangles)
+        for (int k = 0; k < 3; ++k) {
+            const int a = t[k], b = t[(k + 1) % 3];
+            edges.push_back({std::min(a, b), std::max(a, b), a < b});
+        }
+    std::sort(edges.begin(), edges.end(), [](const DirEdge& x, const DirEdge& y) {
+        return x.lo != y.lo ? x.lo < y.lo : x.hi < y.hi;
+    });
+    std::size_t boundary = 0, nonManifold = 0, misoriented = 0;
+    for (std::size_t i = 0; i < edges.size();) {
+        std::size_t j = i;
+        while (j < edges.size() && edges[j].lo == edges[i].lo && edges[j].hi == edges[i].hi) ++j;
+        const std::size_t uses = j - i;
+        if (uses == 1) ++boundary;
+        else if (uses > 2) ++nonManifold;
+        else if (edges[i].forward == edges[i + 1].forward) ++misoriented;
+        i = j;
+    }
+    if (boundary || nonManifold || misoriented)
+        throw Error(subject, "not a closed oriented manifold surface: " + std::to_string(boundary) +
+                                 " boundary edges (holes), " + std::to_string(nonManifold) +
+                                 " non-manifold edges, " + std::to_string(misoriented) +
+                                 " inconsistently oriented edges; repair the mesh before improving it");
+
+    // Non-manifold vertices (two fans touching in one vertex): the corner map a -> b of the
+    // triangles (v, a, b) around v must form one cycle.
+    std::vector<int> start(n + 1, 0);
+    for (const Triangle& t : mesh.triangles)
+        for (int k = 0; k < 3; ++k) ++start[t[k] + 1];
+    for (long v = 0; v < n; ++v) start[v + 1] += start[v];
+    std::vector<std::pair<int, int>> corners(start[n]);
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (const Triangle& t : mesh.triangles)
+        for (int k = 0; k < 3; ++k) corners[fill[t[k]]++] = {t[(k + 1) % 3], t[(k + 2) % 3]};
+    std::size_t nonManifoldVertices = 0;
+    std::vector<std::pair<int, int>> ring;
+    for (long v = 0; v < n; ++v) {
+        ring.assign(corners.begin() + start[v], corners.begin() + start[v + 1]);
+        if (ring.empty()) continue;
+        std::sort(ring.begin(), ring.end());
+        int cur = ring[0].first;
+        std::size_t steps = 0;
+        do {
+            auto it = std::lower_bound(ring.begin(), ring.end(), std::make_pair(cur, std::numeric_limits<int>::min()));
+            cur = it->second; // exists: every edge is used twice, consistently oriented
+            ++steps;
+        } while (cur != ring[0].first && steps <= ring.size());
+        if (steps != ring.size()) ++nonManifoldVertices;
+    }
+    if (nonManifoldVertices)
+        throw Error(subject, "not a manifold surface: " + std::to_string(nonManifoldVertices) +
+                                 " non-manifold vertices (surface sheets touching in a point); "
+                                 "repair the mesh before improving it");
+}
+
+// ---------------------------------------------------------------------------------------
+
+/// The working state: the half-edge mesh plus per-pass flat arrays for the parallel parts.
+class Improver {
+public:
+    Improver(const TriangleMesh& input, const ImproveOptions& options) : o_(options)
+    {
+        scale_ = {options.targetMinAngleDeg * kDeg, options.targetMaxAngleDeg * kDeg};
+        mesh_.add_property(marker_);
+        std::vector<VH> handle(input.vertices.size());
+        std::vector<char> used(input.vertices.size(), 0);
+        for (const Triangle& t : input.triangles) used[t[0]] = used[t[1]] = used[t[2]] = 1;
+        for (std::size_t i = 0; i < input.vertices.size(); ++i)
+            if (used[i]) handle[i] = mesh_.add_vertex(input.vertices[i]);
+        for (std::size_t i = 0; i < input.triangles.size(); ++i) {
+            const Triangle& t = input.triangles[i];
+            const FH f = mesh_.add_face(handle[t[0]], handle[t[1]], handle[t[2]]);
+            if (!f.is_valid()) throw Error(o_.subject, "triangle " + std::to_string(i) + " cannot be added to a manifold surface");
+            mesh_.property(marker_, f) = input.markers.empty() ? 0 : input.markers[i];
+        }
+    }
+
+    ImproveReport run();
+    void output(TriangleMesh& mesh, bool withMarkers);
+
+private:
+    // Topology passes (sequential: deterministic and cheap compared with smoothing).
+    std::size_t flipPass();
+    std::size_t collapseNeedles(double shortFactor);
+    std::size_t splitCaps();
+    std::size_t coarsenPass(double maxEdge);
+    std::size_t refinePass();
+    // Geometry passes on flat arrays (parallel, deterministic).
+    void buildRings();
+    std::size_t smoothPass();
+    void restoreVolume(double target);
+    double volume() const;
+    double minQuality(double* minAngle = nullptr, double* maxAngle = nullptr) const;
+
+    bool uniformMarker(VH v) const
+    {
+        int m = std::numeric_limits<int>::min();
+        for (auto f = mesh_.cvf_iter(v); f.is_valid(); ++f) {
+            const int k = mesh_.property(marker_, *f);
+            if (m != std::numeric_limits<int>::min() && k != m) return false;
+            m = k;
+        }
+        return true;
+    }
+    Vec3 P(VH v) const { return mesh_.point(v); }
+    /// Geometric test of collapsing edge a->b with b placed at \p p: the faces that survive
+    /// keep their normals within the turn limit; returns their worst quality (or -1).
+    double collapseQuality(HH h, const Vec3& p, double maxTurnCos, double maxPlaneDistance, double* oldQuality) const;
+    Vec3 vertexNormal(VH v) const
+    {
+        Vec3 n(0, 0, 0);
+        for (auto f = mesh_.cvf_iter(v); f.is_valid(); ++f) n += faceNormalArea(*f);
+        const double len = n.norm();
+        return len > 0 ? n / len : n;
+    }
+    Vec3 faceNormalArea(FH f) const
+    {
+        auto it = mesh_.cfv_iter(f);
+        const Vec3 a = P(*it), b = P(*++it), c = P(*++it);
+        return faceCross(a, b, c);
+    }
+    double faceQuality(FH f) const
+    {
+        auto it = mesh_.cfv_iter(f);
+        const Vec3 a = P(*it), b = P(*++it), c = P(*++it);
+        return scale_.triangle(a, b, c);
+    }
+
+    const ImproveOptions& o_;
+    AngleScale scale_;
+    HalfEdgeMesh mesh_;
+    OpenMesh::FPropHandleT<int> marker_;
+    // Flat arrays: rings in CCW order, triangle (v, ring[i], ring[i+1]) is a face.
+    std::vector<Vec3> pos_;
+    std::vector<int> ringStart_, ring_;
+    std::vector<std::array<int, 3>> faces_;
+    std::vector<int> colourStart_, colourOrder_;
+};
+
+// ---------------------------------------------------------------------------------------
+// Edge flips: raise the worse of the two triangles, keep the area, never across ridges,
+// never onto an existing edge (that would make it non-manifold), keep valence >= 3.
+
+std::size_t Improver::flipPass()
+{
+    const double ridgeCos = std::cos(o_.featureAngleDeg * kDeg);
+    std::size_t flips = 0;
+    for (int pass = 0; pass < 8; ++pass) {
+        std::size_t flipsThisPass = 0;
+        for (EH e : mesh_.edges()) {
+            if (mesh_.status(e).deleted() || !mesh_.is_flip_ok(e)) continue;
+            const HH h0 = mesh_.halfedge_handle(e, 0), h1 = mesh_.halfedge_handle(e, 1);
+            const FH f0 = mesh_.face_handle(h0), f1 = mesh_.face_handle(h1);
+            if (mesh_.property(marker_, f0) != mesh_.property(marker_, f1)) continue;
+            const VH va = mesh_.from_vertex_handle(h0), vb = mesh_.to_vertex_handle(h0);
+            const VH vc = mesh_.to_vertex_handle(mesh_.next_halfedge_handle(h0));
+            const VH vd = mesh_.to_vertex_handle(mesh_.next_halfedge_handle(h1));
+            if (mesh_.valence(va) <= 3 || mesh_.valence(vb) <= 3) continue;
+            const Vec3 a = P(va), b = P(vb), c = P(vc), d = P(vd);
+            const double oldQ = std::min(scale_.triangle(a, b, c), scale_.triangle(b, a, d));
+            if (oldQ >= 1.5) continue; // both well inside the target: not worth a flip
+            const double newQ = std::min(scale_.triangle(a, d, c), scale_.triangle(d, b, c));
+            if (!(newQ > oldQ + 1e-9)) continue;
+            const Vec3 n0 = faceCross(a, b, c), n1 = faceCross(b, a, d);
+            const Vec3 m0 = faceCross(a, d, c), m1 = faceCross(d, b, c);
+            const double oldArea = n0.norm() + n1.norm(), newArea = m0.norm() + m1.norm();
+            if (!(newArea <= 1.001 * oldArea && oldArea <= 1.001 * newArea)) continue;
+            // Ridge test only where both normals mean something (not on slivers).
+            if (oldQ > 0.1 && OpenMesh::dot(n0, n1) < ridgeCos * n0.norm() * n1.norm()) continue;
+            const Vec3 up = n0 + n1;
+            if (OpenMesh::dot(m0, up) <= 0 || OpenMesh::dot(m1, up) <= 0 ||
+                OpenMesh::dot(m0, m1) < ridgeCos * m0.norm() * m1.norm())
+                continue;
+            mesh_.flip(e);
+            ++flipsThisPass;
+        }
+        flips += flipsThisPass;
+        if (flipsThisPass == 0) break;
+    }
+    return flips;
+}
+
+// ---------------------------------------------------------------------------------------
+// Collapses.
+
+double Improver::collapseQuality(HH h, const Vec3& p, double maxTurnCos, double maxPlaneDistance, double* oldQuality) const
+{
+    const VH va = mesh_.from_vertex_handle(h), vb = mesh_.to_vertex_handle(h);
+    double newQ = std::numeric_limits<double>::max(), oldQ = newQ;
+    for (VH v : {va, vb})
+        for (auto f = mesh_.cvf_iter(v); f.is_valid(); ++f) {
+            // Faces around b are visited twice when also around a; harmless for a min.
+            std::array<Vec3, 3> before, after;
+            int k = 0;
+            bool hasA = false, hasB = false;
+            for (auto u = mesh_.cfv_iter(*f); u.is_valid(); ++u, ++k) {
+                before[k] = P(*u);
+                hasA |= *u == va;
+                hasB |= *u == vb;
+                after[k] = (*u == va || *u == vb) ? p : before[k];
+            }
+            oldQ = std::min(oldQ, scale_.triangle(before[0], before[1], before[2]));
+            const Vec3 n0 = faceCross(before[0], before[1], before[2]);
+            // Shape error: distance of the new point from the planes of the old faces.
+            const double l0n = n0.norm();
+            if (l0n > 0 && std::fabs(OpenMesh::dot(p - before[0], n0)) > maxPlaneDistance * l0n) return -1;
+            if (hasA && hasB) continue; // removed by the collapse
+            const Vec3 n1 = faceCross(after[0], after[1], after[2]);
+            const double l0 = n0.norm(), l1 = n1.norm();
+            if (l1 <= 1e-12 * (after[1] - after[0]).sqrnorm()) return -1;
+            if (l0 > 0 && OpenMesh::dot(n0, n1) < maxTurnCos * l0 * l1) return -1;
+            newQ = std::min(newQ, scale_.triangle(after[0], after[1], after[2]));
+        }
+    if (oldQuality) *oldQuality = oldQ;
+    return newQ;
+}
+
+/// Needles (a triangle below target with one edge much shorter than the others) cannot be
+/// fixed by flips or moves alone: collapse the short edge where that raises the local worst
+/// quality. Positions tried: either end point, the midpoint.
+std::size_t Improver::collapseNeedles(double shortFactor)
+{
+    const double turnCos = std::cos(o_.maxNormalTurnDeg * kDeg);
+    std::size_t collapses = 0;
+    for (FH f : mesh_.faces()) {
+        if (mesh_.status(f).deleted() || faceQuality(f) >= 1) continue;
+        // Shortest edge of the face.
+        HH best;
+        double shortest = std::numeric_limits<double>::max(), longest = 0;
+        for (auto h = mesh_.cfh_iter(f); h.is_valid(); ++h) {
+            const double len = (P(mesh_.to_vertex_handle(*h)) - P(mesh_.from_vertex_handle(*h))).norm();
+            longest = std::max(longest, len);
+            if (len < shortest) shortest = len, best = *h;
+        }
+        if (!(shortest < 0.6 * longest)) continue;
+        const VH va = mesh_.from_vertex_handle(best), vb = mesh_.to_vertex_handle(best);
+        // Only edges short for their neighbourhood: a merely distorted triangle is left to
+        // the smoothing, which keeps the resolution.
+        double ringSum = 0;
+        int ringCount = 0;
+        for (VH v : {va, vb})
+            for (auto w = mesh_.cvv_iter(v); w.is_valid(); ++w, ++ringCount) ringSum += (P(*w) - P(v)).norm();
+        if (!(shortest < shortFactor * ringSum / ringCount)) continue;
+        if (!uniformMarker(va) || !uniformMarker(vb)) continue;
+        const VH vc = mesh_.to_vertex_handle(mesh_.next_halfedge_handle(best));
+        const VH vd = mesh_.to_vertex_handle(mesh_.next_halfedge_handle(mesh_.opposite_halfedge_handle(best)));
+        if (mesh_.valence(va) + mesh_.valence(vb) < 7 || mesh_.valence(vc) <= 3 || mesh_.valence(vd) <= 3) continue;
+        double bestQ = -1, oldQ = 0;
+        HH bestH;
+        Vec3 bestP;
+        for (HH h : {best, mesh_.opposite_halfedge_handle(best)}) {
+            if (!mesh_.is_collapse_ok(h)) continue;
+            const Vec3 from = P(mesh_.from_vertex_handle(h)), to = P(mesh_.to_vertex_handle(h));
+            for (const Vec3& p : {to, 0.5 * (from + to)}) {
+                const double q = collapseQuality(h, p, turnCos, 0.3 * ringSum / ringCount, &oldQ);
+                if (q > bestQ) bestQ = q, bestH = h, bestP = p;
+            }
+        }
+        if (!(bestQ > oldQ + 1e-9)) continue;
+        const VH keep = mesh_.to_vertex_handle(bestH);
+        mesh_.collapse(bestH);
+        mesh_.set_point(keep, bestP);
+        ++collapses;
+    }
+    if (collapses) mesh_.garbage_collection();
+    return collapses;
+}
+
+/// Caps (an angle beyond the maximum target) that no flip fixed, typically across a ridge:
+/// split their longest edge at its midpoint when it is long for its neighbourhood; the new
+/// vertex is then placed by the smoothing.
+std::size_t Improver::splitCaps()
+{
+    const double maxAngle = o_.targetMaxAngleDeg * kDeg;
+    std::vector<EH> toSplit;
+    for (FH f : mesh_.faces()) {
+        HH longestH;
+        double longest = 0;
+        for (auto h = mesh_.cfh_iter(f); h.is_valid(); ++h) {
+            const double len = (P(mesh_.to_vertex_handle(*h)) - P(mesh_.from_vertex_handle(*h))).norm();
+            if (len > longest) longest = len, longestH = *h;
+        }
+        const VH va = mesh_.from_vertex_handle(longestH), vb = mesh_.to_vertex_handle(longestH);
+        const VH vc = mesh_.to_vertex_handle(mesh_.next_halfedge_handle(longestH));
+        if (angleBetween(P(va) - P(vc), P(vb) - P(vc)) <= maxAngle) continue;
+        double ringSum = 0;
+        int ringCount = 0;
+        for (VH v : {va, vb})
+            for (auto w = mesh_.cvv_iter(v); w.is_valid(); ++w, ++ringCount) ringSum += (P(*w) - P(v)).norm();
+        if (longest > ringSum / ringCount) toSplit.push_back(mesh_.edge_handle(longestH));
+    }
+    std::sort(toSplit.begin(), toSplit.end());
+    toSplit.erase(std::unique(toSplit.begin(), toSplit.end()), toSplit.end());
+    for (EH e : toSplit) {
+        const HH h = mesh_.halfedge_handle(e, 0);
+        mesh_.split_copy(e, 0.5 * (P(mesh_.from_vertex_handle(h)) + P(mesh_.to_vertex_handle(h))));
+    }
+    return toSplit.size();
+}
+
+/// One independent set of half-edge collapses of flat, dense vertices (neighbours of a
+/// removed vertex wait for the next pass, so each test sees the current ring).
+std::size_t Improver::coarsenPass(double maxEdge)
+{
+    const double flatCos = std::cos(o_.coarsenFlatnessDeg * kDeg);
+    const double turnCos = std::cos(std::min(o_.maxNormalTurnDeg, 2 * o_.coarsenFlatnessDeg) * kDeg);
+    std::vector<char> locked(mesh_.n_vertices(), 0);
+    std::size_t removed = 0;
+    for (VH v : mesh_.vertices()) {
+        if (mesh_.status(v).deleted() || locked[v.idx()] || !uniformMarker(v)) continue;
+        const Vec3 n = vertexNormal(v);
+        bool flat = true;
+        for (auto f = mesh_.cvf_iter(v); f.is_valid() && flat; ++f) {
+            const Vec3 fn = faceNormalArea(*f);
+            flat = OpenMesh::dot(fn, n) >= flatCos * fn.norm();
+        }
+        if (!flat) continue;
+        // Neighbours by distance; collapse onto the nearest that keeps edges short.
+        std::vector<std::pair<double, HH>> out;
+        for (auto h = mesh_.cvoh_iter(v); h.is_valid(); ++h)
+            out.push_back({(P(mesh_.to_vertex_handle(*h)) - P(v)).norm(), *h});
+        std::sort(out.begin(), out.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+        for (const auto& [len, h] : out) {
+            const VH u = mesh_.to_vertex_handle(h);
+            if (!mesh_.is_collapse_ok(h)) continue;
+            const VH vc = mesh_.to_vertex_handle(mesh_.next_halfedge_handle(h));
+            const VH vd = mesh_.to_vertex_handle(mesh_.next_halfedge_handle(mesh_.opposite_halfedge_handle(h)));
+            if (mesh_.valence(vc) <= 3 || mesh_.valence(vd) <= 3) continue;
+            bool shortEdges = true;
+            for (auto w = mesh_.cvv_iter(v); w.is_valid() && shortEdges; ++w)
+                shortEdges = (P(*w) - P(u)).norm() <= maxEdge;
+            if (!shortEdges) continue;
+            double oldQ = 0;
+            const double q = collapseQuality(h, P(u), turnCos, 0.1 * maxEdge, &oldQ);
+            if (q < 0 || q < std::min(oldQ, 1.25)) continue;
+            for (auto w = mesh_.cvv_iter(v); w.is_valid(); ++w) locked[w->idx()] = 1;
+            mesh_.collapse(h);
+            ++removed;
+            break;
+        }
+    }
+    if (removed) mesh_.garbage_collection();
+    return removed;
+}
+
+/// Splits edges longer than the limit (longest first), optionally only in the region.
+std::size_t Improver::refinePass()
+{
+    const double limit = o_.refineEdgeLength;
+    if (!(limit > 0)) throw Error(o_.subject, "refinement needs a positive maximum edge length");
+    auto inRegion = [&](const Vec3& p) {
+        if (!o_.refineInRegion) return true;
+        for (int k = 0; k < 3; ++k)
+            if (p[k] < o_.regionMin[k] || p[k] > o_.regionMax[k]) return false;
+        return true;
+    };
+    std::size_t splits = 0;
+    for (int pass = 0; pass < 32; ++pass) {
+        std::vector<std::pair<double, int>> longEdges;
+        for (EH e : mesh_.edges()) {
+            const HH h = mesh_.halfedge_handle(e, 0);
+            const Vec3 a = P(mesh_.from_vertex_handle(h)), b = P(mesh_.to_vertex_handle(h));
+            const double len = (b - a).norm();
+            if (len > limit && inRegion(0.5 * (a + b))) longEdges.push_back({len, e.idx()});
+        }
+        if (longEdges.empty()) break;
+        std::sort(longEdges.begin(), longEdges.end(), [](const auto& x, const auto& y) {
+            return x.first != y.first ? x.first > y.first : x.second < y.second;
+        });
+        for (const auto& [len, idx] : longEdges) {
+            const EH e = mesh_.edge_handle(idx);
+            const HH h = mesh_.halfedge_handle(e, 0);
+            const Vec3 a = P(mesh_.from_vertex_handle(h)), b = P(mesh_.to_vertex_handle(h));
+            if ((b - a).norm() <= limit) continue; // cannot happen (edges only shrink), kept for safety
+            mesh_.split_copy(e, 0.5 * (a + b)); // split_copy: new faces keep the markers
+            ++splits;
+        }
+    }
+    return splits;
+}
+
+// ---------------------------------------------------------------------------------------
+// Flat arrays for the parallel passes.
+
+void Improver::buildRings()
+{
+    const int n = static_cast<int>(mesh_.n_vertices());
+    pos_.resize(n);
+    ringStart_.assign(n + 1, 0);
+    ring_.clear();
+    ring_.reserve(mesh_.n_halfedges());
+    for (VH v : mesh_.vertices()) {
+        pos_[v.idx()] = P(v);
+        const HH h0 = mesh_.halfedge_handle(v);
+        HH h = h0;
+        do {
+            ring_.push_back(mesh_.to_vertex_handle(h).idx());
+            h = mesh_.ccw_rotated_halfedge_handle(h); // next ring vertex: (v, r_i, r_i+1) is a face
+        } while (h != h0);
+        ringStart_[v.idx() + 1] = static_cast<int>(ring_.size());
+    }
+    faces_.clear();
+    faces_.reserve(mesh_.n_faces());
+    for (FH f : mesh_.faces()) {
+        auto it = mesh_.cfv_iter(f);
+        const int a = (it++)->idx(), b = (it++)->idx(), c = it->idx();
+        faces_.push_back({a, b, c});
+    }
+    // Greedy colouring: vertices of one colour share no edge, so a colour moves in parallel
+    // with every ring fixed (deterministic for any thread count).
+    std::vector<int> colour(n, -1);
+    int colours = 0;
+    std::vector<char> taken;
+    for (int v = 0; v < n; ++v) {
+        taken.assign(colours + 1, 0);
+        for (int i = ringStart_[v]; i < ringStart_[v + 1]; ++i)
+            if (colour[ring_[i]] >= 0) taken[colour[ring_[i]]] = 1;
+        int c = 0;
+        while (taken[c]) ++c;
+        colour[v] = c;
+        colours = std::max(colours, c + 1);
+    }
+    colourStart_.assign(colours + 1, 0);
+    for (int v = 0; v < n; ++v) ++colourStart_[colour[v] + 1];
+    for (int c = 0; c < colours; ++c) colourStart_[c + 1] += colourStart_[c];
+    colourOrder_.resize(n);
+    std::vector<int> fill(colourStart_.begin(), colourStart_.end() - 1);
+    for (int v = 0; v < n; ++v) colourOrder_[fill[colour[v]]++] = v;
+}
+
+/// Eigen decomposition of a symmetric 3x3 matrix (cyclic Jacobi); columns of \p vec.
+void symmetricEigen(double a[3][3], double val[3], double vec[3][3])
+{
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) vec[i][j] = i == j;
+    for (int sweep = 0; sweep < 16; ++sweep) {
+        const double off = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
+        const double diag = a[0][0] * a[0][0] + a[1][1] * a[1][1] + a[2][2] * a[2][2];
+        if (off <= 1e-24 * diag || off == 0) break;
+        for (int p = 0; p < 2; ++p)
+            for (int q = p + 1; q < 3; ++q) {
+                if (a[p][q] == 0) continue;
+                const double theta = (a[q][q] - a[p][p]) / (2 * a[p][q]);
+                const double t = (theta >= 0 ? 1 : -1) / (std::fabs(theta) + std::sqrt(theta * theta + 1));
+                const double c = 1 / std::sqrt(t * t + 1), s = t * c;
+                for (int k = 0; k < 3; ++k) { // A <- A J
+                    const double akp = a[k][p], akq = a[k][q];
+                    a[k][p] = c * akp - s * akq;
+                    a[k][q] = s * akp + c * akq;
+                }
+                for (int k = 0; k < 3; ++k) { // A <- J^T A
+                    const double apk = a[p][k], aqk = a[q][k];
+                    a[p][k] = c * apk - s * aqk;
+                    a[q][k] = s * apk + c * aqk;
+                }
+                for (int k = 0; k < 3; ++k) {
+                    const double vkp = vec[k][p], vkq = vec[k][q];
+                    vec[k][p] = c * vkp - s * vkq;
+                    vec[k][q] = s * vkp + c * vkq;
+                }
+            }
+    }
+    for (int i = 0; i < 3; ++i) val[i] = a[i][i];
+}
+
+/// One Gauss-Seidel-by-colour sweep of the angle-based move (GAMer): v is projected onto
+/// the bisector plane of every opposite wedge (a, b, c), the projections weighted by
+/// (cos(abc) + 1); the displacement is damped along the eigenvectors of the 2-ring
+/// structure tensor by 1 / (1 + lambda_k) (unit normals, so lambda ~ the number of 2-ring
+/// vertices facing that way): it slides in the surface and along ridges, not across. A move is kept only when no ring triangle turns by more than the limit and
+/// the ring's worst quality stays above min(before, 1.25 x target); otherwise half and a
+/// quarter of it are tried.
+std::size_t Improver::smoothPass()
+{
+    const int n = static_cast<int>(pos_.size());
+    // Damping from the pass's starting positions (2-ring data would race within a colour).
+    std::vector<Vec3> normal(n);
+    tbb::parallel_for(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& r) {
+        for (int v = r.begin(); v < r.end(); ++v) {
+            const int k = ringStart_[v + 1] - ringStart_[v];
+            Vec3 s(0, 0, 0);
+            for (int i = 0; i < k; ++i)
+                s += faceCross(pos_[v], pos_[ring_[ringStart_[v] + i]], pos_[ring_[ringStart_[v] + (i + 1) % k]]);
+            const double len = s.norm();
+            normal[v] = len > 0 ? s / len : s;
+        }
+    });
+    std::vector<std::array<double, 12>> damping(n); // 3 eigenvectors + 3 factors
+    tbb::parallel_for(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& r) {
+        std::vector<int> near;
+        for (int v = r.begin(); v < r.end(); ++v) {
+            // Local structure tensor: sum of n n^T over the vertex and its 2-ring (each once).
+            near.assign(1, v);
+            for (int i = ringStart_[v]; i < ringStart_[v + 1]; ++i) {
+                const int u = ring_[i];
+                near.insert(near.end(), ring_.begin() + ringStart_[u], ring_.begin() + ringStart_[u + 1]);
+            }
+            std::sort(near.begin(), near.end());
+            near.erase(std::unique(near.begin(), near.end()), near.end());
+            double a[3][3] = {}, val[3], vec[3][3];
+            for (int u : near)
+                for (int i = 0; i < 3; ++i)
+                    for (int j = 0; j < 3; ++j) a[i][j] += normal[u][i] * normal[u][j];
+            symmetricEigen(a, val, vec);
+            auto& d = damping[v];
+            for (int k = 0; k < 3; ++k) {
+                for (int j = 0; j < 3; ++j) d[3 * k + j] = vec[j][k];
+                d[9 + k] = 1 / (1 + std::max(0.0, val[k]));
+            }
+        }
+    });
+
+    const double turnCos = std::cos(o_.maxNormalTurnDeg * kDeg);
+    std::vector<int> moved(n, 0);
+    for (std::size_t c = 0; c + 1 < colourStart_.size(); ++c) {
+        tbb::parallel_for(tbb::blocked_range<int>(colourStart_[c], colourStart_[c + 1], 256), [&](const tbb::blocked_range<int>& r) {
+            std::vector<Vec3> oldNormal;
+            for (int idx = r.begin(); idx < r.end(); ++idx) {
+                const int v = colourOrder_[idx];
+                const int* rv = &ring_[ringStart_[v]];
+                const int k = ringStart_[v + 1] - ringStart_[v];
+                const Vec3 x = pos_[v];
+                Vec3 sum(0, 0, 0);
+                double wsum = 0;
+                for (int i = 0; i < k; ++i) {
+                    const Vec3 a = pos_[rv[(i + k - 1) % k]], b = pos_[rv[i]], cc = pos_[rv[(i + 1) % k]];
+                    Vec3 es = a - b, en = cc - b;
+                    const double ls = es.norm(), ln = en.norm();
+                    if (ls == 0 || ln == 0) continue;
+                    es /= ls, en /= ln;
+                    const Vec3 bis = es + en, m = OpenMesh::cross(es, en);
+                    Vec3 q = OpenMesh::cross(bis, m);
+                    const double lq = q.norm();
+                    if (lq < 1e-9) continue; // straight or folded wedge: no bisector plane
+                    q /= lq;
+                    const double w = 1 + OpenMesh::dot(es, en);
+                    sum += w * (x - OpenMesh::dot(x - b, q) * q);
+                    wsum += w;
+                }
+                if (!(wsum > 0)) continue;
+                const Vec3 raw = sum / wsum - x;
+                const auto& d = damping[v];
+                Vec3 disp(0, 0, 0);
+                for (int e = 0; e < 3; ++e) {
+                    const Vec3 axis(d[3 * e], d[3 * e + 1], d[3 * e + 2]);
+                    disp += d[9 + e] * OpenMesh::dot(raw, axis) * axis;
+                }
+                // The ring before the move.
+                oldNormal.resize(k);
+                double oldQ = std::numeric_limits<double>::max();
+                Vec3 around(0, 0, 0);
+                for (int i = 0; i < k; ++i) {
+                    const Vec3& b = pos_[rv[i]];
+                    const Vec3& cc = pos_[rv[(i + 1) % k]];
+                    oldNormal[i] = faceCross(x, b, cc);
+                    around += oldNormal[i];
+                    oldQ = std::min(oldQ, scale_.triangle(x, b, cc));
+                }
+                const double need = std::min(oldQ, 1.25);
+                // Where the ring is poor, the tangential centroid move competes with the
+                // angle-based one and the best valid step wins.
+                Vec3 centroid(0, 0, 0);
+                for (int i = 0; i < k; ++i) centroid += pos_[rv[i]];
+                const double la = around.norm();
+                const Vec3 nrm = la > 0 ? around / la : around;
+                Vec3 tangential = centroid / k - x;
+                tangential -= OpenMesh::dot(tangential, nrm) * nrm;
+                const int candidates = oldQ < 1.25 ? 2 : 1;
+                double bestQ = -1;
+                Vec3 best = x;
+                for (int cand = 0; cand < candidates; ++cand) {
+                    const Vec3& dir = cand == 0 ? disp : tangential;
+                    for (double step : {1.0, 0.5, 0.25}) {
+                        const Vec3 y = x + step * dir;
+                        bool ok = true;
+                        double newQ = std::numeric_limits<double>::max();
+                        for (int i = 0; i < k && ok; ++i) {
+                            const Vec3& b = pos_[rv[i]];
+                            const Vec3& cc = pos_[rv[(i + 1) % k]];
+                            const Vec3 nn = faceCross(y, b, cc);
+                            const double l0 = oldNormal[i].norm(), l1 = nn.norm();
+                            if (!(l1 > 0)) ok = false;
+                            else if (l0 > 1e-6 * (b - cc).sqrnorm()) ok = OpenMesh::dot(nn, oldNormal[i]) >= turnCos * l0 * l1;
+                            else ok = OpenMesh::dot(nn, around) > 0; // sliver before: its normal means nothing
+                            if (ok) newQ = std::min(newQ, scale_.triangle(y, b, cc));
+                        }
+                        if (ok && newQ >= need && newQ > bestQ) {
+                            bestQ = newQ, best = y;
+                            if (candidates == 1) break;
+                        }
+                    }
+                }
+                if (bestQ >= 0) {
+                    pos_[v] = best;
+                    moved[v] = 1;
+                }
+            }
+        });
+    }
+    std::size_t count = 0;
+    for (int v = 0; v < n; ++v) count += moved[v];
+    return count;
+}
+
+double Improver::volume() const
+{
+    // Per-face terms, then a fixed-order sum: the same bits for any thread count.
+    std::vector<double> terms(faces_.size());
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, faces_.size()), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t i = r.begin(); i < r.end(); ++i) {
+            const auto& f = faces_[i];
+            terms[i] = OpenMesh::dot(pos_[f[0]], OpenMesh::cross(pos_[f[1]], pos_[f[2]])) / 6;
+        }
+    });
+    double v = 0;
+    for (double t : terms) v += t;
+    return v;
+}
+
+/// Offsets every vertex along its normal by the same distance (V0 - V) / area: the
+/// first-order volume correction that changes the shape least; repeated to converge.
+void Improver::restoreVolume(double target)
+{
+    const int n = static_cast<int>(pos_.size());
+    std::vector<Vec3> normal(n);
+    for (int round = 0; round < 4; ++round) {
+        const double v = volume();
+        if (std::fabs(v - target) <= 0.1 * o_.volumeTolerance * std::fabs(target)) return;
+        std::vector<double> areas(n);
+        tbb::parallel_for(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& r) {
+            for (int u = r.begin(); u < r.end(); ++u) {
+                const int k = ringStart_[u + 1] - ringStart_[u];
+                Vec3 s(0, 0, 0);
+                for (int i = 0; i < k; ++i)
+                    s += faceCross(pos_[u], pos_[ring_[ringStart_[u] + i]], pos_[ring_[ringStart_[u] + (i + 1) % k]]);
+                const double len = s.norm();
+                normal[u] = len > 0 ? s / len : s;
+                areas[u] = len / 6; // a third of the ring's area, roughly
+            }
+        });
+        double area = 0;
+        for (double a : areas) area += a;
+        if (!(area > 0)) return;
+        const double t = (target - v) / area;
+        tbb::parallel_for(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& r) {
+            for (int u = r.begin(); u < r.end(); ++u) pos_[u] += t * normal[u];
+        });
+    }
+}
+
+double Improver::minQuality(double* minAngle, double* maxAngle) const
+{
+    struct Acc {
+        double q = std::numeric_limits<double>::max(), lo = kPi, hi = 0;
+    };
+    const auto acc = tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, mesh_.n_faces()), Acc{},
+        [&](const tbb::blocked_range<std::size_t>& r, Acc a) {
+            for (std::size_t i = r.begin(); i < r.end(); ++i) {
+                const FH f(static_cast<int>(i));
+                if (mesh_.status(f).deleted()) continue;
+                auto it = mesh_.cfv_iter(f);
+                const Vec3 p0 = P(*it), p1 = P(*++it), p2 = P(*++it);
+                a.q = std::min(a.q, scale_.triangle(p0, p1, p2));
+                triangleAngles(p0, p1, p2, a.lo, a.hi);
+            }
+            return a;
+        },
+        [](Acc a, const Acc& b) { // min / max: exact, so the result ignores the split
+            a.q = std::min(a.q, b.q), a.lo = std::min(a.lo, b.lo), a.hi = std::max(a.hi, b.hi);
+            return a;
+        });
+    if (minAngle) *minAngle = acc.lo / kDeg;
+    if (maxAngle) *maxAngle = acc.hi / kDeg;
+    return acc.q;
+}
+
+ImproveReport Improver::run()
+{
+    ImproveReport report;
+    const auto t0 = std::chrono::steady_clock::now();
+    minQuality(&report.minAngleBefore, &report.maxAngleBefore);
+    buildRings();
+    report.volumeBefore = volume();
+    const double targetVolume = report.volumeBefore;
+    auto syncToMesh = [&] {
+        for (VH v : mesh_.vertices()) mesh_.set_point(v, pos_[v.idx()]);
+    };
+
+    if (o_.refine) report.edgesSplit = refinePass();
+    double coarsenEdge = o_.coarsenEdgeLength;
+    if (o_.coarsen && !(coarsenEdge > 0)) {
+        double sum = 0;
+        for (EH e : mesh_.edges()) sum += mesh_.calc_edge_length(e);
+        coarsenEdge = 2 * sum / static_cast<double>(mesh_.n_edges());
+    }
+    bool coarsening = o_.coarsen;
+    for (int iter = 0; iter < o_.maxIterations; ++iter) {
+        if (!coarsening && iter >= o_.minIterations && minQuality() >= 1) break;
+        // Short for the neighbourhood first; later any needle edge the smoothing left.
+        report.collapses += collapseNeedles(iter < 3 ? 0.4 : 2.0);
+        if (iter >= 3 && iter + 3 < o_.maxIterations) report.capSplits += splitCaps();
+        report.flips += flipPass();
+        if (coarsening) {
+            const std::size_t removed = coarsenPass(coarsenEdge);
+            report.verticesRemoved += removed;
+            coarsening = removed > 0;
+            report.flips += flipPass();
+        }
+        buildRings();
+        report.verticesMoved += smoothPass();
+        if (o_.preserveVolume) restoreVolume(targetVolume);
+        syncToMesh();
+        ++report.iterations;
+    }
+    // Moves end each iteration; flips (which only raise quality) get the last word.
+    report.flips += flipPass();
+    buildRings();
+    if (o_.preserveVolume) restoreVolume(targetVolume);
+    syncToMesh();
+    report.volumeAfter = volume();
+    report.targetMet = minQuality(&report.minAngleAfter, &report.maxAngleAfter) >= 1;
+    report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return report;
+}
+
+void Improver::output(TriangleMesh& mesh, bool withMarkers)
+{
+    mesh_.garbage_collection();
+    mesh.vertices.resize(mesh_.n_vertices());
+    for (VH v : mesh_.vertices()) mesh.vertices[v.idx()] = P(v);
+    mesh.triangles.clear();
+    mesh.markers.clear();
+    for (FH f : mesh_.faces()) {
+        auto it = mesh_.cfv_iter(f);
+        const int a = (it++)->idx(), b = (it++)->idx(), c = it->idx();
+        mesh.triangles.push_back({a, b, c});
+        if (withMarkers) mesh.markers.push_back(mesh_.property(marker_, f));
+    }
+}
+
+} // namespace
+
+ImproveReport improveMesh(TriangleMesh& mesh, const ImproveOptions& options)
+{
+    validateSurface(mesh, options.subject);
+    if (options.maxIterations < 0 || !(options.targetMinAngleDeg > 0) ||
+        !(options.targetMaxAngleDeg > options.targetMinAngleDeg) || !(options.targetMaxAngleDeg < 180))
+        throw Error(options.subject, "improve needs 0 < min angle < max angle < 180 degrees and iterations >= 0");
+    Improver improver(mesh, options);
+    ImproveReport report = improver.run();
+    improver.output(mesh, !mesh.markers.empty());
+    if (options.checkSelfIntersections) {
+        const auto t0 = std::chrono::steady_clock::now();
+        report.selfIntersections = findSelfIntersections(mesh).size();
+        report.targetMet = report.targetMet && report.selfIntersections == 0;
+        report.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
+    return report;
+}
+
+} // namespace myomesh

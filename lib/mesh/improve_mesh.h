@@ -1,0 +1,78 @@
+#pragma once
+/// \file improve_mesh.h
+/// Feature-preserving quality improvement of closed triangle surfaces (the GAMer approach,
+/// Yu et al. 2008, and better): angle-based vertex smoothing damped by the local structure
+/// tensor, angle-improving edge flips that respect ridges, collapse of needle edges,
+/// optional coarsening of dense flat regions and refinement of long edges, and restoration
+/// of the enclosed volume after every pass. The result does not depend on the thread count.
+#include "mesh/triangle_mesh.h"
+
+#include <cstddef>
+#include <string>
+
+namespace myomesh {
+
+struct ImproveOptions {
+    int maxIterations = 20; ///< cap on smoothing + flipping iterations
+    /// Iterations that run even when the target is already met (e.g. to smooth the
+    /// staircase of an isosurface of a voxel mask, whose right triangles meet the target).
+    int minIterations = 0;
+    double targetMinAngleDeg = 20;  ///< stop when every angle is at least this ...
+    double targetMaxAngleDeg = 140; ///< ... and at most this
+    /// Edges whose faces' normals differ by more than this are ridges: never flipped.
+    double featureAngleDeg = 30;
+    /// A vertex move or collapse is rejected when it turns a triangle's normal by more
+    /// than this (keeps the surface from folding onto itself).
+    double maxNormalTurnDeg = 30;
+
+    bool preserveVolume = true;    ///< restore the enclosed volume after every pass
+    double volumeTolerance = 1e-3; ///< relative; the restore aims at a tenth of it
+
+    /// Coarsening (off by default): a vertex whose faces all lie within
+    /// \c coarsenFlatnessDeg of its normal is removed by a half-edge collapse onto a
+    /// neighbour when no resulting edge is longer than \c coarsenEdgeLength
+    /// (nm; 0: twice the mean edge length of the input).
+    bool coarsen = false;
+    double coarsenFlatnessDeg = 8;
+    double coarsenEdgeLength = 0;
+
+    /// Refinement (off by default): edges longer than \c refineEdgeLength (nm) are split
+    /// at their midpoints, only those whose midpoint lies in [regionMin, regionMax] when
+    /// \c refineInRegion.
+    bool refine = false;
+    double refineEdgeLength = 0;
+    bool refineInRegion = false;
+    Vec3 regionMin{0, 0, 0}, regionMax{0, 0, 0};
+
+    /// Final check: count self-intersecting triangle pairs (findSelfIntersections);
+    /// the target counts as met only when there are none.
+    bool checkSelfIntersections = true;
+
+    std::string subject = "mesh"; ///< named in error messages (the file name)
+};
+
+struct ImproveReport {
+    int iterations = 0;               ///< smoothing + flipping iterations run
+    std::size_t flips = 0;            ///< edge flips
+    std::size_t collapses = 0;        ///< needle edges collapsed (quality)
+    std::size_t capSplits = 0;        ///< long edges of unflippable caps split (quality)
+    std::size_t verticesRemoved = 0;  ///< vertices removed by coarsening
+    std::size_t edgesSplit = 0;       ///< edges split by refinement
+    std::size_t verticesMoved = 0;    ///< accepted smoothing moves, all passes
+    double volumeBefore = 0, volumeAfter = 0; ///< nm^3
+    double minAngleBefore = 0, maxAngleBefore = 0; ///< degrees
+    double minAngleAfter = 0, maxAngleAfter = 0;   ///< degrees
+    std::size_t selfIntersections = 0; ///< pairs after improvement (when checked)
+    double seconds = 0;
+    bool targetMet = false; ///< every angle within [targetMinAngleDeg, targetMaxAngleDeg], no self-intersections
+};
+
+/// Improves the angles of the closed, oriented, manifold surface \p mesh in place (markers
+/// are kept with their triangles; unreferenced vertices are dropped). Stops when every angle
+/// lies within the targets (after \c minIterations) or after \c maxIterations.
+/// Throws Error(options.subject, ...) for an empty mesh, invalid indices or coordinates,
+/// boundary edges (holes), non-manifold or inconsistently oriented edges and non-manifold
+/// vertices, with their counts: such meshes need a repair first.
+ImproveReport improveMesh(TriangleMesh& mesh, const ImproveOptions& options = {});
+
+} // namespace myomesh
