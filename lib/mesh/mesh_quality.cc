@@ -1,0 +1,568 @@
+#include "mesh/mesh_quality.h"
+
+#include "core/atomic_output.h"
+#include "core/error.h"
+#include "mesh/triangle_intersection.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
+#include <tbb/parallel_reduce.h>
+#include <tbb/parallel_sort.h>
+
+#include <algorithm>
+#include <array>
+#include <cerrno>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <numeric>
+#include <sstream>
+
+namespace myomesh {
+
+namespace {
+
+constexpr std::size_t kGrain = 4096; // fixed grain: deterministic reductions
+
+void checkIndices(const TriangleMesh& mesh)
+{
+    const long long nv = static_cast<long long>(mesh.vertices.size());
+    for (std::size_t i = 0; i < mesh.triangles.size(); ++i)
+        for (int v : mesh.triangles[i])
+            if (v < 0 || v >= nv)
+                throw Error("mesh", "triangle " + std::to_string(i) + " has vertex index " + std::to_string(v) +
+                                        " out of range [0, " + std::to_string(nv) + ")");
+}
+
+/// The corner angle at \p a of triangle (a, b, c), in degrees; atan2 of the cross and dot
+/// products stays accurate near 0 and 180 degrees, where acos does not.
+inline double cornerAngleDeg(const Vec3& a, const Vec3& b, const Vec3& c)
+{
+    const Vec3 u = b - a, w = c - a;
+    return std::atan2(OpenMesh::cross(u, w).norm(), OpenMesh::dot(u, w)) * (180.0 / M_PI);
+}
+
+/// Per-triangle sums, joined in a fixed order (parallel_deterministic_reduce) so that the
+/// floating-point totals do not depend on the number of threads.
+struct TriangleSums {
+    double minAngle = std::numeric_limits<double>::infinity();
+    double maxAngle = -std::numeric_limits<double>::infinity();
+    std::size_t below15 = 0, above150 = 0, degenerate = 0;
+    double area = 0, volume = 0;
+    std::array<std::size_t, 180> histogram{};
+
+    void join(const TriangleSums& o)
+    {
+        minAngle = std::min(minAngle, o.minAngle);
+        maxAngle = std::max(maxAngle, o.maxAngle);
+        below15 += o.below15;
+        above150 += o.above150;
+        degenerate += o.degenerate;
+        area += o.area;
+        volume += o.volume;
+        for (std::size_t k = 0; k < histogram.size(); ++k) histogram[k] += o.histogram[k];
+    }
+};
+
+/// A reference point for the volume sum: the box centre keeps the terms small for meshes far
+/// from the origin (the sum does not depend on it for closed meshes).
+Vec3 referencePoint(const TriangleMesh& mesh)
+{
+    if (mesh.vertices.empty()) return Vec3(0, 0, 0);
+    Vec3 lo = mesh.vertices[0], hi = lo;
+    for (const Vec3& p : mesh.vertices) {
+        lo.minimize(p);
+        hi.maximize(p);
+    }
+    return 0.5 * (lo + hi);
+}
+
+TriangleSums triangleSums(const TriangleMesh& mesh)
+{
+    const Vec3 ref = referencePoint(mesh);
+    return tbb::parallel_deterministic_reduce(
+        tbb::blocked_range<std::size_t>(0, mesh.triangles.size(), kGrain), TriangleSums(),
+        [&](const tbb::blocked_range<std::size_t>& r, TriangleSums s) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                const Triangle& t = mesh.triangles[i];
+                const Vec3& a = mesh.vertices[std::size_t(t[0])];
+                const Vec3& b = mesh.vertices[std::size_t(t[1])];
+                const Vec3& c = mesh.vertices[std::size_t(t[2])];
+                const double angles[3] = {cornerAngleDeg(a, b, c), cornerAngleDeg(b, c, a), cornerAngleDeg(c, a, b)};
+                for (double angle : angles) {
+                    s.minAngle = std::min(s.minAngle, angle);
+                    s.maxAngle = std::max(s.maxAngle, angle);
+                    s.below15 += angle < 15.0;
+                    s.above150 += angle > 150.0;
+                    s.histogram[std::size_t(std::clamp(int(std::floor(angle)), 0, 179))] += 1;
+                }
+                s.area += 0.5 * OpenMesh::cross(b - a, c - a).norm();
+                s.volume += OpenMesh::dot(a - ref, OpenMesh::cross(b - ref, c - ref)) / 6.0;
+                s.degenerate += isDegenerateTriangle(a, b, c);
+            }
+            return s;
+        },
+        [](TriangleSums x, const TriangleSums& y) {
+            x.join(y);
+            return x;
+        });
+}
+
+/// Union-find over triangles with path halving.
+struct DisjointSets {
+    std::vector<int> parent;
+    explicit DisjointSets(std::size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
+    int find(int x)
+    {
+        while (parent[std::size_t(x)] != x) {
+            parent[std::size_t(x)] = parent[std::size_t(parent[std::size_t(x)])];
+            x = parent[std::size_t(x)];
+        }
+        return x;
+    }
+    void unite(int a, int b)
+    {
+        a = find(a);
+        b = find(b);
+        if (a != b) parent[std::size_t(std::max(a, b))] = std::min(a, b);
+    }
+};
+
+/// Edge counts (boundary, non-manifold), edge-connected components and the genus.
+void topology(const TriangleMesh& mesh, MeshQuality& q)
+{
+    const std::size_t nt = mesh.triangles.size();
+    struct EdgeUse {
+        std::uint64_t key;
+        int triangle;
+    };
+    std::vector<EdgeUse> uses;
+    uses.reserve(3 * nt);
+    for (std::size_t i = 0; i < nt; ++i) {
+        const Triangle& t = mesh.triangles[i];
+        for (int k = 0; k < 3; ++k) {
+            const std::uint32_t a = std::uint32_t(t[std::size_t(k)]), b = std::uint32_t(t[std::size_t((k + 1) % 3)]);
+            if (a == b) continue; // a repeated index is no edge
+            uses.push_back({(std::uint64_t(std::min(a, b)) << 32) | std::max(a, b), int(i)});
+        }
+    }
+    tbb::parallel_sort(uses.begin(), uses.end(), [](const EdgeUse& x, const EdgeUse& y) {
+        return x.key < y.key || (x.key == y.key && x.triangle < y.triangle);
+    });
+
+    DisjointSets sets(nt);
+    for (std::size_t b = 0; b < uses.size();) {
+        std::size_t e = b + 1;
+        while (e < uses.size() && uses[e].key == uses[b].key) ++e;
+        const std::size_t n = e - b;
+        if (n == 1) ++q.boundaryEdges;
+        if (n > 2) ++q.nonmanifoldEdges;
+        for (std::size_t k = b + 1; k < e; ++k) sets.unite(uses[b].triangle, uses[k].triangle);
+        b = e;
+    }
+
+    // Number the components, then count V, E, F and boundary edges of each.
+    std::vector<int> component(nt);
+    std::vector<int> id(nt, -1);
+    int count = 0;
+    for (std::size_t i = 0; i < nt; ++i) {
+        const int root = sets.find(int(i));
+        if (id[std::size_t(root)] < 0) id[std::size_t(root)] = count++;
+        component[i] = id[std::size_t(root)];
+    }
+    q.components = std::size_t(count);
+    std::vector<long> V(std::size_t(count), 0), E(std::size_t(count), 0), F(std::size_t(count), 0),
+        boundary(std::size_t(count), 0);
+    for (std::size_t i = 0; i < nt; ++i) ++F[std::size_t(component[i])];
+    for (std::size_t b = 0; b < uses.size();) {
+        std::size_t e = b + 1;
+        while (e < uses.size() && uses[e].key == uses[b].key) ++e;
+        const std::size_t c = std::size_t(component[std::size_t(uses[b].triangle)]);
+        ++E[c];
+        if (e - b == 1) ++boundary[c];
+        b = e;
+    }
+    // A vertex counts once in every component it belongs to (components may share vertices).
+    std::vector<int> vertexComponent(mesh.vertices.size(), -1);
+    std::vector<std::pair<int, int>> extra; // (vertex, component) beyond the first component
+    for (std::size_t i = 0; i < nt; ++i) {
+        const int c = component[i];
+        for (int v : mesh.triangles[i]) {
+            int& vc = vertexComponent[std::size_t(v)];
+            if (vc < 0) {
+                vc = c;
+                ++V[std::size_t(c)];
+            } else if (vc != c) {
+                extra.emplace_back(v, c);
+            }
+        }
+    }
+    std::sort(extra.begin(), extra.end());
+    extra.erase(std::unique(extra.begin(), extra.end()), extra.end());
+    for (const auto& vc : extra) ++V[std::size_t(vc.second)];
+
+    q.genus = 0;
+    for (std::size_t c = 0; c < std::size_t(count); ++c)
+        if (boundary[c] == 0) q.genus += (2 - (V[c] - E[c] + F[c])) / 2;
+}
+
+// ---------------------------------------------------------------------------------------
+// Bounding-volume hierarchy of triangle boxes
+
+struct Box {
+    double lo[3], hi[3];
+    void extend(const Box& o)
+    {
+        for (int k = 0; k < 3; ++k) {
+            lo[k] = std::min(lo[k], o.lo[k]);
+            hi[k] = std::max(hi[k], o.hi[k]);
+        }
+    }
+    /// Closed boxes: touching boxes overlap, as touching triangles intersect.
+    bool overlaps(const Box& o) const
+    {
+        return lo[0] <= o.hi[0] && o.lo[0] <= hi[0] && lo[1] <= o.hi[1] && o.lo[1] <= hi[1] && lo[2] <= o.hi[2] &&
+            o.lo[2] <= hi[2];
+    }
+};
+
+/// A median-split BVH stored depth first: a node's left child follows it, its right child
+/// is at \c right; leaves hold \c count triangles of \c order from \c begin.
+class TriangleBvh {
+public:
+    static constexpr int kLeafSize = 4;
+
+    explicit TriangleBvh(const TriangleMesh& mesh)
+    {
+        const std::size_t n = mesh.triangles.size();
+        boxes_.resize(n);
+        centroids_.resize(n);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                const Triangle& t = mesh.triangles[i];
+                Box b;
+                for (int k = 0; k < 3; ++k) b.lo[k] = b.hi[k] = mesh.vertices[std::size_t(t[0])][k];
+                for (int c = 1; c < 3; ++c)
+                    for (int k = 0; k < 3; ++k) {
+                        const double x = mesh.vertices[std::size_t(t[std::size_t(c)])][k];
+                        b.lo[k] = std::min(b.lo[k], x);
+                        b.hi[k] = std::max(b.hi[k], x);
+                    }
+                boxes_[i] = b;
+                for (int k = 0; k < 3; ++k) centroids_[i][std::size_t(k)] = b.lo[k] + b.hi[k];
+            }
+        });
+        order_.resize(n);
+        std::iota(order_.begin(), order_.end(), 0);
+        if (n == 0) return;
+        nodes_.resize(nodeCount(n));
+        build(0, 0, int(n));
+    }
+
+    const Box& box(int triangle) const { return boxes_[std::size_t(triangle)]; }
+    const std::vector<int>& order() const { return order_; }
+
+    /// Calls \p visit(j) for every triangle j whose box overlaps \p query.
+    template <typename Visit>
+    void query(const Box& query, Visit&& visit) const
+    {
+        if (nodes_.empty()) return;
+        int stack[128];
+        int top = 0;
+        stack[top++] = 0;
+        while (top > 0) {
+            const Node& node = nodes_[std::size_t(stack[--top])];
+            if (!node.box.overlaps(query)) continue;
+            if (node.count > 0) {
+                for (int k = node.begin; k < node.begin + node.count; ++k) {
+                    const int j = order_[std::size_t(k)];
+                    if (boxes_[std::size_t(j)].overlaps(query)) visit(j);
+                }
+            } else {
+                stack[top++] = node.right;
+                stack[top++] = int(&node - nodes_.data()) + 1;
+            }
+        }
+    }
+
+private:
+    struct Node {
+        Box box;
+        int begin = 0, count = 0, right = 0;
+    };
+
+    /// Nodes of the subtree over \p n triangles (depends on n only; memoized).
+    std::size_t nodeCount(std::size_t n)
+    {
+        if (n <= std::size_t(kLeafSize)) return 1;
+        auto it = counts_.find(n);
+        if (it != counts_.end()) return it->second;
+        const std::size_t c = 1 + nodeCount(n / 2) + nodeCount(n - n / 2);
+        counts_[n] = c;
+        return c;
+    }
+    std::size_t countOf(std::size_t n) const { return n <= std::size_t(kLeafSize) ? 1 : counts_.at(n); }
+
+    void build(int index, int b, int e)
+    {
+        Node& node = nodes_[std::size_t(index)];
+        if (e - b <= kLeafSize) {
+            node.begin = b;
+            node.count = e - b;
+            node.box = boxes_[std::size_t(order_[std::size_t(b)])];
+            for (int k = b + 1; k < e; ++k) node.box.extend(boxes_[std::size_t(order_[std::size_t(k)])]);
+            return;
+        }
+        // Split at the median centroid along the widest extent of the centroids.
+        double lo[3], hi[3];
+        for (int k = 0; k < 3; ++k) lo[k] = hi[k] = centroids_[std::size_t(order_[std::size_t(b)])][std::size_t(k)];
+        for (int i = b + 1; i < e; ++i)
+            for (int k = 0; k < 3; ++k) {
+                const double x = centroids_[std::size_t(order_[std::size_t(i)])][std::size_t(k)];
+                lo[k] = std::min(lo[k], x);
+                hi[k] = std::max(hi[k], x);
+            }
+        int axis = 0;
+        for (int k = 1; k < 3; ++k)
+            if (hi[k] - lo[k] > hi[axis] - lo[axis]) axis = k;
+        const int mid = b + (e - b) / 2;
+        std::nth_element(order_.begin() + b, order_.begin() + mid, order_.begin() + e, [&](int x, int y) {
+            const double cx = centroids_[std::size_t(x)][std::size_t(axis)],
+                         cy = centroids_[std::size_t(y)][std::size_t(axis)];
+            return cx < cy || (cx == cy && x < y);
+        });
+        const int left = index + 1, right = index + 1 + int(countOf(std::size_t(mid - b)));
+        node.count = 0;
+        node.right = right;
+        if (e - b > 32768) {
+            tbb::parallel_invoke([&] { build(left, b, mid); }, [&] { build(right, mid, e); });
+        } else {
+            build(left, b, mid);
+            build(right, mid, e);
+        }
+        node.box = nodes_[std::size_t(left)].box;
+        node.box.extend(nodes_[std::size_t(right)].box);
+    }
+
+    std::vector<Box> boxes_;
+    std::vector<std::array<double, 3>> centroids_;
+    std::vector<int> order_;
+    std::vector<Node> nodes_;
+    std::map<std::size_t, std::size_t> counts_;
+};
+
+/// Calls \p found(i, j) (i < j) for every intersecting pair, from several threads;
+/// \p Reduce folds per-range results in a thread-count independent way.
+template <typename Value, typename Found, typename Join>
+Value reduceIntersectingPairs(const TriangleMesh& mesh, Value identity, Found found, Join join)
+{
+    const std::size_t n = mesh.triangles.size();
+    std::vector<char> degenerate(n);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            const Triangle& t = mesh.triangles[i];
+            degenerate[i] = isDegenerateTriangle(mesh.vertices[std::size_t(t[0])], mesh.vertices[std::size_t(t[1])],
+                                                 mesh.vertices[std::size_t(t[2])]);
+        }
+    });
+    const TriangleBvh bvh(mesh);
+    const std::vector<int>& order = bvh.order();
+    // Walk the triangles in BVH order: neighbours in space are neighbours in memory.
+    return tbb::parallel_deterministic_reduce(
+        tbb::blocked_range<std::size_t>(0, n, 1024), identity,
+        [&](const tbb::blocked_range<std::size_t>& r, Value value) {
+            for (std::size_t k = r.begin(); k != r.end(); ++k) {
+                const int i = order[k];
+                if (degenerate[std::size_t(i)]) continue;
+                bvh.query(bvh.box(i), [&](int j) {
+                    if (j <= i || degenerate[std::size_t(j)]) return;
+                    if (meshTrianglesIntersect(mesh.vertices, mesh.triangles[std::size_t(i)],
+                                               mesh.triangles[std::size_t(j)]))
+                        found(value, i, j);
+                });
+            }
+            return value;
+        },
+        join);
+}
+
+std::size_t countSelfIntersections(const TriangleMesh& mesh)
+{
+    return reduceIntersectingPairs(
+        mesh, std::size_t(0), [](std::size_t& count, int, int) { ++count; },
+        [](std::size_t a, std::size_t b) { return a + b; });
+}
+
+std::string xmlEscape(const std::string& s)
+{
+    std::string r;
+    for (char c : s) {
+        switch (c) {
+        case '<': r += "&lt;"; break;
+        case '>': r += "&gt;"; break;
+        case '&': r += "&amp;"; break;
+        case '"': r += "&quot;"; break;
+        default: r += c;
+        }
+    }
+    return r;
+}
+
+/// Writes \p text to \p path atomically.
+void writeTextFile(const std::string& path, const std::string& text)
+{
+    AtomicOutput output(path);
+    {
+        std::FILE* f = std::fopen(output.temporaryPath().c_str(), "wb");
+        if (!f) throw Error(path, "cannot write: " + systemErrorMessage(errno));
+        const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+        const int err = errno;
+        if (std::fclose(f) != 0 || !ok) throw Error(path, "cannot write: " + systemErrorMessage(ok ? errno : err));
+    }
+    output.commit();
+}
+
+} // namespace
+
+double enclosedVolume(const TriangleMesh& mesh)
+{
+    checkIndices(mesh);
+    const Vec3 ref = referencePoint(mesh);
+    return tbb::parallel_deterministic_reduce(
+        tbb::blocked_range<std::size_t>(0, mesh.triangles.size(), kGrain), 0.0,
+        [&](const tbb::blocked_range<std::size_t>& r, double v) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                const Triangle& t = mesh.triangles[i];
+                const Vec3& a = mesh.vertices[std::size_t(t[0])];
+                const Vec3& b = mesh.vertices[std::size_t(t[1])];
+                const Vec3& c = mesh.vertices[std::size_t(t[2])];
+                v += OpenMesh::dot(a - ref, OpenMesh::cross(b - ref, c - ref)) / 6.0;
+            }
+            return v;
+        },
+        [](double a, double b) { return a + b; });
+}
+
+std::vector<std::pair<int, int>> findSelfIntersections(const TriangleMesh& mesh)
+{
+    checkIndices(mesh);
+    using Pairs = std::vector<std::pair<int, int>>;
+    Pairs pairs = reduceIntersectingPairs(
+        mesh, Pairs(), [](Pairs& p, int i, int j) { p.emplace_back(i, j); },
+        [](Pairs a, const Pairs& b) {
+            a.insert(a.end(), b.begin(), b.end());
+            return a;
+        });
+    std::sort(pairs.begin(), pairs.end());
+    return pairs;
+}
+
+MeshQuality computeMeshQuality(const TriangleMesh& mesh, const MeshQualityOptions& options)
+{
+    checkIndices(mesh);
+    MeshQuality q;
+    q.vertices = mesh.vertices.size();
+    q.triangles = mesh.triangles.size();
+    const TriangleSums sums = triangleSums(mesh);
+    if (q.triangles > 0) {
+        q.minAngleDeg = sums.minAngle;
+        q.maxAngleDeg = sums.maxAngle;
+    }
+    q.anglesBelow15 = sums.below15;
+    q.anglesAbove150 = sums.above150;
+    q.area = sums.area;
+    q.volume = sums.volume;
+    q.degenerateTriangles = sums.degenerate;
+    q.angleHistogram.assign(sums.histogram.begin(), sums.histogram.end());
+    topology(mesh, q);
+    if (options.selfIntersections) q.selfIntersections = countSelfIntersections(mesh);
+    return q;
+}
+
+nlohmann::json qualityJson(const MeshQuality& q)
+{
+    nlohmann::json j;
+    j["vertices"] = q.vertices;
+    j["triangles"] = q.triangles;
+    j["min_angle_deg"] = q.minAngleDeg;
+    j["max_angle_deg"] = q.maxAngleDeg;
+    j["angles_below_15"] = q.anglesBelow15;
+    j["angles_above_150"] = q.anglesAbove150;
+    j["boundary_edges"] = q.boundaryEdges;
+    j["nonmanifold_edges"] = q.nonmanifoldEdges;
+    j["self_intersections"] = q.selfIntersections;
+    j["components"] = q.components;
+    j["genus"] = q.genus;
+    j["area"] = q.area;
+    j["volume"] = q.volume;
+    j["degenerate_triangles"] = q.degenerateTriangles;
+    return j;
+}
+
+void writeAngleHistogramCsv(const std::string& path, const MeshQuality& quality, const Provenance& provenance)
+{
+    std::string summary = provenance.summary() + " " + provenance.toJson();
+    std::replace(summary.begin(), summary.end(), '\n', ' ');
+    std::ostringstream out;
+    out << "# " << summary << "\nangle_deg_low,angle_deg_high,count\n";
+    for (std::size_t k = 0; k < quality.angleHistogram.size(); ++k)
+        out << k << ',' << k + 1 << ',' << quality.angleHistogram[k] << '\n';
+    writeTextFile(path, out.str());
+}
+
+void writeAngleHistogramSvg(const std::string& path, const MeshQuality& quality, const std::string& title)
+{
+    // Plot area 720 x 300 px, one 4 px bar per degree; y axis scaled to the largest bin.
+    const double left = 70, top = 40, width = 720, height = 300;
+    std::size_t peak = 0;
+    for (std::size_t c : quality.angleHistogram) peak = std::max(peak, c);
+    const double scale = peak > 0 ? height / double(peak) : 0;
+    const double barWidth = width / 180.0;
+    std::ostringstream out;
+    out << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+        << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << left + width + 30 << "\" height=\""
+        << top + height + 60 << "\" font-family=\"sans-serif\" font-size=\"12\">\n"
+        << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
+        << "<text x=\"" << left + width / 2 << "\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">"
+        << xmlEscape(title) << "</text>\n";
+    for (std::size_t k = 0; k < quality.angleHistogram.size(); ++k) {
+        const std::size_t c = quality.angleHistogram[k];
+        if (c == 0) continue;
+        const double h = double(c) * scale;
+        out << "<rect x=\"" << left + double(k) * barWidth << "\" y=\"" << top + height - h << "\" width=\""
+            << barWidth << "\" height=\"" << h << "\" fill=\"steelblue\"><title>" << k << "-" << k + 1
+            << " deg: " << c << "</title></rect>\n";
+    }
+    // Axes, ticks every 30 degrees and at 0, half and full peak count.
+    out << "<line x1=\"" << left << "\" y1=\"" << top + height << "\" x2=\"" << left + width << "\" y2=\""
+        << top + height << "\" stroke=\"black\"/>\n"
+        << "<line x1=\"" << left << "\" y1=\"" << top << "\" x2=\"" << left << "\" y2=\"" << top + height
+        << "\" stroke=\"black\"/>\n";
+    for (int deg = 0; deg <= 180; deg += 30) {
+        const double x = left + deg * barWidth;
+        out << "<line x1=\"" << x << "\" y1=\"" << top + height << "\" x2=\"" << x << "\" y2=\"" << top + height + 5
+            << "\" stroke=\"black\"/>\n"
+            << "<text x=\"" << x << "\" y=\"" << top + height + 18 << "\" text-anchor=\"middle\">" << deg
+            << "</text>\n";
+    }
+    for (int k = 0; k <= 2; ++k) {
+        const std::size_t value = peak * std::size_t(k) / 2;
+        const double y = top + height - double(value) * scale;
+        out << "<line x1=\"" << left - 5 << "\" y1=\"" << y << "\" x2=\"" << left << "\" y2=\"" << y
+            << "\" stroke=\"black\"/>\n"
+            << "<text x=\"" << left - 8 << "\" y=\"" << y + 4 << "\" text-anchor=\"end\">" << value << "</text>\n";
+    }
+    out << "<text x=\"" << left + width / 2 << "\" y=\"" << top + height + 40
+        << "\" text-anchor=\"middle\">corner angle (degrees)</text>\n"
+        << "<text x=\"18\" y=\"" << top + height / 2 << "\" text-anchor=\"middle\" transform=\"rotate(-90 18 "
+        << top + height / 2 << ")\">corners</text>\n"
+        << "</svg>\n";
+    writeTextFile(path, out.str());
+}
+
+} // namespace myomesh
