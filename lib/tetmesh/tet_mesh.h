@@ -1,0 +1,61 @@
+#pragma once
+/// \file tet_mesh.h
+/// The tetrahedral mesh of myomesh (TetGen's output, coordinates in nm) and its report:
+/// counts, dihedral angles, per-region tetrahedra and volumes.
+#include "mesh/triangle_mesh.h"
+
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <cstddef>
+#include <vector>
+
+namespace myomesh {
+
+using Tetrahedron = std::array<int, 4>;
+
+/// Tetrahedra are positively oriented (det[b-a, c-a, d-a] > 0; made so on import). \c regions holds one region attribute per tetrahedron.
+/// \c faces are the triangles on the input surfaces and on the bounding domain (TetGen's
+/// subfaces), each wound counter-clockwise seen from outside the surface it lies on, with
+/// that surface's marker in \c faceMarkers.
+struct TetMesh {
+    std::vector<Vec3> points;
+    std::vector<Tetrahedron> tetrahedra;
+    std::vector<int> regions;
+    std::vector<Triangle> faces;
+    std::vector<int> faceMarkers;
+
+    std::size_t pointCount() const { return points.size(); }
+    std::size_t tetrahedronCount() const { return tetrahedra.size(); }
+};
+
+struct TetRegionReport {
+    int id = 0;
+    std::size_t tetrahedra = 0;
+    double volume = 0; ///< nm^3
+};
+
+struct TetMeshReport {
+    std::size_t points = 0, tetrahedra = 0, faces = 0;
+    double minDihedralDeg = 0, maxDihedralDeg = 0;
+    std::vector<std::size_t> dihedralHistogram; ///< 180 bins of one degree (six angles per tetrahedron)
+    std::vector<TetRegionReport> regions;       ///< ascending id
+    double volume = 0;                          ///< sum of tetrahedron volumes, nm^3
+    double seconds = 0;                         ///< TetGen's wall time (child process included); 0 when not meshed here
+};
+
+/// Signed volume of tetrahedron (a, b, c, d): det[b-a, c-a, d-a] / 6.
+double tetrahedronVolume(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d);
+
+/// The six dihedral angles (radians) of a tetrahedron, at edges 01 02 03 12 13 23.
+std::array<double, 6> dihedralAngles(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d);
+
+/// Counts, dihedral range and histogram, per-region counts and volumes of \p mesh.
+TetMeshReport computeTetMeshReport(const TetMesh& mesh);
+
+/// The `tetmesh` JSON fields of docs/cli.md: `tetrahedra`, `points`, `faces`,
+/// `min_dihedral_deg`, `max_dihedral_deg`, `volume`, `regions` [{id, tetrahedra, volume}],
+/// `dihedral_histogram`, `seconds`.
+nlohmann::json tetMeshReportJson(const TetMeshReport& report);
+
+} // namespace myomesh

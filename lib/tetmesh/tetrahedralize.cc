@@ -1,0 +1,718 @@
+#include "tetmesh/tetrahedralize.h"
+
+#include "core/error.h"
+#include "mesh/mesh_quality.h"
+#include "mesh/shape_meshes.h"
+
+#include <tetgen.h>
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <limits>
+#include <map>
+#include <new>
+#include <numeric>
+#include <sstream>
+#include <thread>
+#include <unordered_map>
+
+namespace myomesh {
+
+// ---------------------------------------------------------------------------------------
+// Report
+
+double tetrahedronVolume(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d)
+{
+    return OpenMesh::dot(b - a, OpenMesh::cross(c - a, d - a)) / 6.0;
+}
+
+std::array<double, 6> dihedralAngles(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d)
+{
+    const Vec3 p[4] = {a, b, c, d};
+    // Outward unit normal of the face opposite vertex i.
+    Vec3 n[4];
+    for (int i = 0; i < 4; ++i) {
+        const Vec3& u = p[(i + 1) % 4];
+        const Vec3& v = p[(i + 2) % 4];
+        const Vec3& w = p[(i + 3) % 4];
+        Vec3 m = OpenMesh::cross(v - u, w - u);
+        if (OpenMesh::dot(m, p[i] - u) > 0) m = -m;
+        const double len = m.norm();
+        n[i] = len > 0 ? m / len : Vec3(0, 0, 0);
+    }
+    static const int edges[6][2] = {{0, 1}, {0, 2}, {0, 3}, {1, 2}, {1, 3}, {2, 3}};
+    std::array<double, 6> angles{};
+    for (int e = 0; e < 6; ++e) {
+        int k = -1, l = -1; // the two faces that meet at edge e are those opposite the other two vertices
+        for (int v = 0; v < 4; ++v)
+            if (v != edges[e][0] && v != edges[e][1]) (k < 0 ? k : l) = v;
+        const double c = std::clamp(-OpenMesh::dot(n[k], n[l]), -1.0, 1.0);
+        angles[e] = std::acos(c);
+    }
+    return angles;
+}
+
+TetMeshReport computeTetMeshReport(const TetMesh& mesh)
+{
+    TetMeshReport r;
+    r.points = mesh.points.size();
+    r.tetrahedra = mesh.tetrahedra.size();
+    r.faces = mesh.faces.size();
+    r.dihedralHistogram.assign(180, 0);
+    r.minDihedralDeg = r.tetrahedra ? 180.0 : 0.0;
+    r.maxDihedralDeg = 0.0;
+    std::map<int, TetRegionReport> regions;
+    const double toDeg = 180.0 / M_PI;
+    for (std::size_t t = 0; t < mesh.tetrahedra.size(); ++t) {
+        const Tetrahedron& tet = mesh.tetrahedra[t];
+        const Vec3 &a = mesh.points[tet[0]], &b = mesh.points[tet[1]], &c = mesh.points[tet[2]], &d = mesh.points[tet[3]];
+        const double volume = tetrahedronVolume(a, b, c, d);
+        const int id = t < mesh.regions.size() ? mesh.regions[t] : 0;
+        TetRegionReport& region = regions[id];
+        region.id = id;
+        ++region.tetrahedra;
+        region.volume += volume;
+        r.volume += volume;
+        for (double angle : dihedralAngles(a, b, c, d)) {
+            const double deg = angle * toDeg;
+            r.minDihedralDeg = std::min(r.minDihedralDeg, deg);
+            r.maxDihedralDeg = std::max(r.maxDihedralDeg, deg);
+            ++r.dihedralHistogram[std::min<std::size_t>(179, static_cast<std::size_t>(std::max(0.0, deg)))];
+        }
+    }
+    for (const auto& [id, region] : regions) r.regions.push_back(region);
+    return r;
+}
+
+nlohmann::json tetMeshReportJson(const TetMeshReport& report)
+{
+    nlohmann::json j;
+    j["tetrahedra"] = report.tetrahedra;
+    j["points"] = report.points;
+    j["faces"] = report.faces;
+    j["min_dihedral_deg"] = report.minDihedralDeg;
+    j["max_dihedral_deg"] = report.maxDihedralDeg;
+    j["volume"] = report.volume;
+    nlohmann::json regions = nlohmann::json::array();
+    for (const TetRegionReport& r : report.regions)
+        regions.push_back({{"id", r.id}, {"tetrahedra", r.tetrahedra}, {"volume", r.volume}});
+    j["regions"] = regions;
+    j["dihedral_histogram"] = report.dihedralHistogram;
+    j["seconds"] = report.seconds;
+    return j;
+}
+
+// ---------------------------------------------------------------------------------------
+// Input checks and the PLC
+
+double windingNumber(const TriangleMesh& mesh, const Vec3& p)
+{
+    // Van Oosterom-Strackee solid angles, summed over the triangles.
+    double total = 0;
+    for (const Triangle& t : mesh.triangles) {
+        const Vec3 a = mesh.vertices[t[0]] - p, b = mesh.vertices[t[1]] - p, c = mesh.vertices[t[2]] - p;
+        const double la = a.norm(), lb = b.norm(), lc = c.norm();
+        const double numerator = OpenMesh::dot(a, OpenMesh::cross(b, c));
+        const double denominator = la * lb * lc + OpenMesh::dot(a, b) * lc + OpenMesh::dot(a, c) * lb + OpenMesh::dot(b, c) * la;
+        total += 2.0 * std::atan2(numerator, denominator);
+    }
+    return total / (4.0 * M_PI);
+}
+
+namespace {
+
+std::string surfaceName(const TetrahedralizeOptions& options, std::size_t i)
+{
+    if (i >= options.surfaces.size()) return options.bound == BoundingDomain::Box ? "bounding box" : "bounding sphere";
+    return options.surfaces[i].name.empty() ? "surface " + std::to_string(i + 1) : options.surfaces[i].name;
+}
+
+std::string listPairs(const std::vector<std::pair<int, int>>& pairs, std::size_t shown = 5)
+{
+    std::ostringstream s;
+    for (std::size_t k = 0; k < pairs.size() && k < shown; ++k)
+        s << (k ? ", " : "") << "(" << pairs[k].first << ", " << pairs[k].second << ")";
+    if (pairs.size() > shown) s << ", ...";
+    return s.str();
+}
+
+/// Throws unless every directed edge has exactly one opposite partner: closed, manifold
+/// and consistently oriented. Also rejects degenerate triangles and bad indices.
+void checkClosedManifold(const TriangleMesh& mesh, const std::string& name)
+{
+    if (mesh.triangles.size() < 4) throw Error(name, "a closed surface needs at least 4 triangles");
+    const int n = static_cast<int>(mesh.vertices.size());
+    for (const Vec3& v : mesh.vertices)
+        if (!std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2]))
+            throw Error(name, "non-finite vertex coordinates");
+    std::unordered_map<std::uint64_t, int> directed; // (from, to) -> triangle
+    directed.reserve(mesh.triangles.size() * 3);
+    auto key = [](int a, int b) { return (static_cast<std::uint64_t>(a) << 32) | static_cast<std::uint32_t>(b); };
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+        const Triangle& tri = mesh.triangles[t];
+        for (int v : tri)
+            if (v < 0 || v >= n) throw Error(name, "triangle " + std::to_string(t) + " has a vertex index out of range");
+        if (tri[0] == tri[1] || tri[1] == tri[2] || tri[2] == tri[0])
+            throw Error(name, "triangle " + std::to_string(t) + " repeats a vertex");
+        const Vec3 normal = OpenMesh::cross(mesh.vertices[tri[1]] - mesh.vertices[tri[0]], mesh.vertices[tri[2]] - mesh.vertices[tri[0]]);
+        if (!(normal.sqrnorm() > 0)) throw Error(name, "triangle " + std::to_string(t) + " has zero area");
+        for (int e = 0; e < 3; ++e) {
+            const auto [it, inserted] = directed.emplace(key(tri[e], tri[(e + 1) % 3]), static_cast<int>(t));
+            if (!inserted)
+                throw Error(name, "edge (" + std::to_string(tri[e]) + ", " + std::to_string(tri[(e + 1) % 3]) +
+                                      ") of triangles " + std::to_string(it->second) + " and " + std::to_string(t) +
+                                      " is non-manifold or the two are oriented inconsistently");
+        }
+    }
+    std::size_t open = 0;
+    std::string first;
+    for (const auto& [k, t] : directed) {
+        const int a = static_cast<int>(k >> 32), b = static_cast<int>(k & 0xffffffffu);
+        if (!directed.count(key(b, a))) {
+            if (!open++) first = "edge (" + std::to_string(a) + ", " + std::to_string(b) + ") of triangle " + std::to_string(t);
+        }
+    }
+    if (open) throw Error(name, "the surface is not closed: " + std::to_string(open) + " boundary edges, e.g. " + first);
+}
+
+/// A point strictly inside \p mesh and outside each of \p excluded, near one of the
+/// largest triangles of \p mesh; throws when none is found.
+Vec3 seedInside(const TriangleMesh& mesh, const std::vector<const TriangleMesh*>& excluded, const std::string& name)
+{
+    std::vector<std::pair<double, int>> byArea;
+    byArea.reserve(mesh.triangles.size());
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+        const Triangle& tri = mesh.triangles[t];
+        byArea.emplace_back(OpenMesh::cross(mesh.vertices[tri[1]] - mesh.vertices[tri[0]], mesh.vertices[tri[2]] - mesh.vertices[tri[0]]).norm(), static_cast<int>(t));
+    }
+    const std::size_t tries = std::min<std::size_t>(32, byArea.size());
+    std::partial_sort(byArea.begin(), byArea.begin() + tries, byArea.end(), std::greater<>());
+    for (double step : {0.1, 0.01, 0.001}) {
+        for (std::size_t k = 0; k < tries; ++k) {
+            const Triangle& tri = mesh.triangles[byArea[k].second];
+            const Vec3 &a = mesh.vertices[tri[0]], &b = mesh.vertices[tri[1]], &c = mesh.vertices[tri[2]];
+            const Vec3 centroid = (a + b + c) / 3.0;
+            const Vec3 normal = OpenMesh::cross(b - a, c - a).normalized();
+            // A step a fraction of the triangle's shortest edge keeps the point off its neighbours.
+            const double h = step * std::min({(b - a).norm(), (c - b).norm(), (a - c).norm()});
+            for (double side : {-1.0, 1.0}) {
+                const Vec3 q = centroid + normal * (side * h);
+                if (std::abs(windingNumber(mesh, q)) < 0.5) continue;
+                bool clear = true;
+                for (const TriangleMesh* other : excluded)
+                    if (std::abs(windingNumber(*other, q)) >= 0.5) { clear = false; break; }
+                if (clear) return q;
+            }
+        }
+    }
+    throw Error(name, "cannot place a region seed inside the surface (nested surfaces too close to it)");
+}
+
+void boundingBox(const std::vector<TetSurface>& surfaces, Vec3& lo, Vec3& hi)
+{
+    const double inf = std::numeric_limits<double>::infinity();
+    lo = Vec3(inf, inf, inf);
+    hi = Vec3(-inf, -inf, -inf);
+    for (const TetSurface& s : surfaces)
+        for (const Vec3& v : s.mesh.vertices) {
+            lo.minimize(v);
+            hi.maximize(v);
+        }
+}
+
+} // namespace
+
+TetgenPlc buildTetgenPlc(const TetrahedralizeOptions& options)
+{
+    if (options.surfaces.empty()) throw Error(options.subject, "no input surfaces");
+    const std::size_t n = options.surfaces.size();
+    for (std::size_t i = 0; i < n; ++i) checkClosedManifold(options.surfaces[i].mesh, surfaceName(options, i));
+
+    // The bound, as one more surface (index n).
+    std::vector<const TriangleMesh*> meshes;
+    for (const TetSurface& s : options.surfaces) meshes.push_back(&s.mesh);
+    TriangleMesh boundMesh;
+    if (options.bound != BoundingDomain::None) {
+        Vec3 lo, hi;
+        boundingBox(options.surfaces, lo, hi);
+        const Vec3 center = (lo + hi) * 0.5;
+        if (options.bound == BoundingDomain::Sphere) {
+            if (!(options.boundFactor > 1.0)) throw Error("--bound-sphere", "the factor must be greater than 1");
+            boundMesh = sphereMesh(center, options.boundFactor * 0.5 * (hi - lo).norm(), std::clamp(options.boundSubdivisions, 1, 7));
+        } else {
+            Vec3 bmin = options.boundBoxMin, bmax = options.boundBoxMax;
+            if (!(bmin[0] < bmax[0] && bmin[1] < bmax[1] && bmin[2] < bmax[2])) {
+                if (!(options.boundFactor > 1.0)) throw Error("--bound-box", "the factor must be greater than 1");
+                const Vec3 half = (hi - lo) * (0.5 * options.boundFactor);
+                bmin = center - half;
+                bmax = center + half;
+            }
+            boundMesh = boxMesh(bmin, bmax);
+        }
+        meshes.push_back(&boundMesh);
+    }
+
+    // Self-intersections and crossings in one pass over all surfaces together.
+    TriangleMesh all;
+    std::vector<int> firstTriangle{0};
+    for (const TriangleMesh* m : meshes) {
+        TriangleMesh plain{m->vertices, m->triangles, {}};
+        appendMesh(all, plain);
+        firstTriangle.push_back(static_cast<int>(all.triangles.size()));
+    }
+    auto owner = [&](int t) { return static_cast<std::size_t>(std::upper_bound(firstTriangle.begin(), firstTriangle.end(), t) - firstTriangle.begin() - 1); };
+    const std::vector<std::pair<int, int>> hits = findSelfIntersections(all);
+    if (!hits.empty()) {
+        std::map<std::pair<std::size_t, std::size_t>, std::vector<std::pair<int, int>>> bySurfaces;
+        for (auto [a, b] : hits) {
+            std::size_t sa = owner(a), sb = owner(b);
+            int ta = a - firstTriangle[sa], tb = b - firstTriangle[sb];
+            if (sa > sb) { std::swap(sa, sb); std::swap(ta, tb); }
+            bySurfaces[{sa, sb}].emplace_back(ta, tb);
+        }
+        const auto& [surfaces, pairs] = *bySurfaces.begin();
+        const std::string count = std::to_string(pairs.size()) + " intersecting pairs of triangles: " + listPairs(pairs);
+        if (surfaces.first == surfaces.second)
+            throw Error(surfaceName(options, surfaces.first), "the surface intersects itself, " + count);
+        if (surfaces.second == n)
+            throw Error(surfaceName(options, surfaces.first), "crosses the " + surfaceName(options, n) + " (enlarge the bound), " + count);
+        throw Error(surfaceName(options, surfaces.first), "crosses " + surfaceName(options, surfaces.second) + " (triangles of the first, then the second), " + count);
+    }
+
+    // Nesting: without crossings, a surface is inside another when one of its vertices is.
+    std::vector<double> volumes(meshes.size());
+    for (std::size_t i = 0; i < meshes.size(); ++i) volumes[i] = std::abs(enclosedVolume(*meshes[i]));
+    std::vector<int> parent(n, -1);
+    for (std::size_t i = 0; i < n; ++i) {
+        const Vec3& probe = meshes[i]->vertices[meshes[i]->triangles[0][0]];
+        for (std::size_t j = 0; j < n; ++j) {
+            if (j == i || std::abs(windingNumber(*meshes[j], probe)) < 0.5) continue;
+            if (parent[i] < 0 || volumes[j] < volumes[parent[i]]) parent[i] = static_cast<int>(j);
+        }
+        if (!boundMesh.empty() && std::abs(windingNumber(boundMesh, probe)) < 0.5)
+            throw Error(surfaceName(options, i), "lies outside the " + surfaceName(options, n) + " (enlarge the bound)");
+    }
+
+    TetgenPlc plc;
+    plc.parent = parent;
+    auto childrenOf = [&](int p) {
+        std::vector<const TriangleMesh*> c;
+        for (std::size_t i = 0; i < n; ++i)
+            if (parent[i] == p) c.push_back(meshes[i]);
+        return c;
+    };
+    for (std::size_t i = 0; i < meshes.size(); ++i) {
+        const bool isBound = i == n;
+        const TriangleMesh& m = *meshes[i];
+        const int offset = static_cast<int>(plc.points.size());
+        plc.points.insert(plc.points.end(), m.vertices.begin(), m.vertices.end());
+        // Facets wound outward: flip a surface given with inward normals.
+        const bool flip = enclosedVolume(m) < 0;
+        for (std::size_t t = 0; t < m.triangles.size(); ++t) {
+            Triangle tri = m.triangles[t];
+            if (flip) std::swap(tri[1], tri[2]);
+            plc.facets.push_back({tri[0] + offset, tri[1] + offset, tri[2] + offset});
+            int marker = options.boundMarker;
+            if (!isBound) {
+                const TetSurface& s = options.surfaces[i];
+                marker = s.marker ? s.marker : !s.mesh.markers.empty() ? s.mesh.markers[t] : static_cast<int>(i) + 2;
+            }
+            plc.facetMarkers.push_back(marker);
+            plc.facetSurface.push_back(static_cast<int>(i));
+        }
+        const Vec3 seed = seedInside(m, childrenOf(isBound ? -1 : static_cast<int>(i)), surfaceName(options, i));
+        if (isBound) {
+            plc.regions.push_back({seed, options.boundRegion, options.boundMaxVolume});
+        } else {
+            const TetSurface& s = options.surfaces[i];
+            if (s.interior == SurfaceInterior::Hole) plc.holes.push_back(seed);
+            else plc.regions.push_back({seed, s.region ? s.region : static_cast<int>(i) + 2, s.maxVolume});
+        }
+    }
+    return plc;
+}
+
+std::string tetgenSwitches(const TetrahedralizeOptions& options, const TetgenPlc& plc)
+{
+    auto number = [](double v) {
+        char buffer[64];
+        std::snprintf(buffer, sizeof buffer, "%.9g", v);
+        return std::string(buffer);
+    };
+    std::string s = "pzAQ";
+    if (options.radiusEdgeRatio > 0) {
+        s += "q" + number(options.radiusEdgeRatio);
+        if (options.minDihedralDeg > 0) s += "/" + number(options.minDihedralDeg);
+    } else if (options.minDihedralDeg > 0) {
+        throw Error("--min-dihedral", "needs quality refinement (a radius-edge ratio > 0)");
+    }
+    if (options.maxVolume < 0) throw Error("--max-volume", "must be positive");
+    if (options.maxVolume > 0) s += "a" + number(options.maxVolume);
+    if (std::any_of(plc.regions.begin(), plc.regions.end(), [](const TetgenPlc::Region& r) { return r.maxVolume > 0; }))
+        s += "a";
+    if (options.preserveSurface) s += "Y";
+    s += options.extraSwitches;
+    return s;
+}
+
+// ---------------------------------------------------------------------------------------
+// TetGen in a child process
+
+namespace {
+
+constexpr std::uint32_t kResultOk = 0x4b4f4754;    // "TGOK"
+constexpr std::uint32_t kResultError = 0x52454754; // "TGER"
+enum ChildError : std::int32_t { TetgenCode = 1, OutOfMemory = 2, Exception = 3 };
+constexpr int kExitSendFailed = 120; // the child could not write its result
+
+bool writeAll(int fd, const void* data, std::size_t size)
+{
+    const char* p = static_cast<const char*>(data);
+    while (size > 0) {
+        const ssize_t k = ::write(fd, p, size);
+        if (k < 0 && errno == EINTR) continue;
+        if (k <= 0) return false;
+        p += k;
+        size -= static_cast<std::size_t>(k);
+    }
+    return true;
+}
+
+template <typename T>
+bool writeValue(int fd, const T& v) { return writeAll(fd, &v, sizeof v); }
+
+int childResultFd = -1;
+
+void writeChildError(std::int32_t kind, std::int32_t code, const std::string& message)
+{
+    const std::uint32_t length = static_cast<std::uint32_t>(message.size());
+    (void)(writeValue(childResultFd, kResultError) && writeValue(childResultFd, kind) && writeValue(childResultFd, code) &&
+           writeValue(childResultFd, length) && writeAll(childResultFd, message.data(), message.size()));
+}
+
+/// The child's std::terminate handler. TetGen throws its error code after freeing its
+/// mesh, and unwinding would free it again in ~tetgenmesh (a crash); with no handler on
+/// the stack nothing unwinds, and this reports the exception in flight.
+[[noreturn]] void childTerminate()
+{
+    std::int32_t kind = Exception, code = 0;
+    std::string message = "unknown exception";
+    if (std::exception_ptr e = std::current_exception()) {
+        try {
+            std::rethrow_exception(e);
+        } catch (int x) {
+            kind = TetgenCode;
+            code = x;
+        } catch (const std::bad_alloc&) {
+            kind = OutOfMemory;
+        } catch (const std::exception& ex) {
+            message = ex.what();
+        } catch (...) {
+        }
+    }
+    std::fflush(stdout);
+    writeChildError(kind, code, message);
+    ::_exit(0);
+}
+
+/// The child: fills tetgenio from the PLC, runs TetGen, streams the result to \p fd.
+/// Deliberately without try/catch (see childTerminate).
+[[noreturn]] void runChild(const TetgenPlc& plc, const std::string& switches, int fd, ChildFault fault)
+{
+    // No core files: a crashed TetGen's core is large and the error says what happened.
+    const rlimit noCore{0, 0};
+    ::setrlimit(RLIMIT_CORE, &noCore);
+    childResultFd = fd;
+    std::set_terminate(childTerminate);
+    if (fault == ChildFault::Crash) ::raise(SIGSEGV);
+    if (fault == ChildFault::Abort) std::abort();
+
+    tetgenio in, out;
+    in.firstnumber = 0;
+    in.numberofpoints = static_cast<int>(plc.points.size());
+    in.pointlist = new REAL[plc.points.size() * 3];
+    for (std::size_t i = 0; i < plc.points.size(); ++i)
+        for (int k = 0; k < 3; ++k) in.pointlist[3 * i + k] = plc.points[i][k];
+    in.numberoffacets = static_cast<int>(plc.facets.size());
+    in.facetlist = new tetgenio::facet[plc.facets.size()];
+    in.facetmarkerlist = new int[plc.facets.size()];
+    for (std::size_t f = 0; f < plc.facets.size(); ++f) {
+        tetgenio::facet& facet = in.facetlist[f];
+        facet.numberofpolygons = 1;
+        facet.polygonlist = new tetgenio::polygon[1];
+        facet.numberofholes = 0;
+        facet.holelist = nullptr;
+        facet.polygonlist[0].numberofvertices = 3;
+        facet.polygonlist[0].vertexlist = new int[3];
+        for (int k = 0; k < 3; ++k) facet.polygonlist[0].vertexlist[k] = plc.facets[f][k];
+        in.facetmarkerlist[f] = static_cast<int>(f) + 1; // maps each output face to its facet
+    }
+    in.numberofholes = static_cast<int>(plc.holes.size());
+    if (!plc.holes.empty()) {
+        in.holelist = new REAL[plc.holes.size() * 3];
+        for (std::size_t h = 0; h < plc.holes.size(); ++h)
+            for (int k = 0; k < 3; ++k) in.holelist[3 * h + k] = plc.holes[h][k];
+    }
+    in.numberofregions = static_cast<int>(plc.regions.size());
+    if (!plc.regions.empty()) {
+        in.regionlist = new REAL[plc.regions.size() * 5];
+        for (std::size_t r = 0; r < plc.regions.size(); ++r) {
+            for (int k = 0; k < 3; ++k) in.regionlist[5 * r + k] = plc.regions[r].point[k];
+            in.regionlist[5 * r + 3] = plc.regions[r].id;
+            in.regionlist[5 * r + 4] = plc.regions[r].maxVolume > 0 ? plc.regions[r].maxVolume : -1.0;
+        }
+    }
+    std::vector<char> sw(switches.begin(), switches.end());
+    sw.push_back('\0');
+    ::tetrahedralize(sw.data(), &in, &out);
+    std::fflush(stdout);
+
+    const std::int64_t counts[5] = {out.numberofpoints, out.numberoftetrahedra, out.numberofcorners,
+                                    out.numberoftetrahedronattributes, out.numberoftrifaces};
+    bool ok = writeValue(fd, kResultOk) && writeAll(fd, counts, sizeof counts) &&
+              writeAll(fd, out.pointlist, sizeof(REAL) * 3 * out.numberofpoints) &&
+              writeAll(fd, out.tetrahedronlist, sizeof(int) * out.numberofcorners * out.numberoftetrahedra);
+    if (ok && out.numberoftetrahedronattributes > 0)
+        ok = writeAll(fd, out.tetrahedronattributelist, sizeof(REAL) * out.numberoftetrahedronattributes * out.numberoftetrahedra);
+    if (ok && out.numberoftrifaces > 0) {
+        ok = writeAll(fd, out.trifacelist, sizeof(int) * 3 * out.numberoftrifaces);
+        std::vector<int> markers(out.numberoftrifaces, 0);
+        if (out.trifacemarkerlist) std::copy(out.trifacemarkerlist, out.trifacemarkerlist + out.numberoftrifaces, markers.begin());
+        ok = ok && writeAll(fd, markers.data(), sizeof(int) * markers.size());
+    }
+    ::close(fd);
+    ::_exit(ok ? 0 : kExitSendFailed); // no destructors, no atexit handlers of the parent's copy
+}
+
+std::string tetgenCodeMessage(int code)
+{
+    switch (code) {
+    case 1: return "TetGen ran out of memory";
+    case 2: return "TetGen hit an internal error";
+    case 3: return "TetGen found intersecting input facets";
+    case 4: return "TetGen found a very small input feature (below its tolerance)";
+    case 5: return "TetGen found two very close input facets (try preserving the surface, -Y)";
+    case 10: return "TetGen rejected the input";
+    default: return "TetGen failed with error code " + std::to_string(code);
+    }
+}
+
+/// The last non-empty line TetGen printed, for the error message.
+std::string lastLine(const std::string& log)
+{
+    std::istringstream s(log);
+    std::string line, last;
+    while (std::getline(s, line)) {
+        const auto b = line.find_first_not_of(" \t\r");
+        if (b != std::string::npos) last = line.substr(b);
+    }
+    return last;
+}
+
+class Reader {
+public:
+    Reader(const std::vector<char>& data, const std::string& subject) : data_(data), subject_(subject) {}
+    template <typename T>
+    T value()
+    {
+        T v;
+        bytes(&v, sizeof v);
+        return v;
+    }
+    void bytes(void* to, std::size_t size)
+    {
+        if (size > data_.size() - pos_) throw Error(subject_, "TetGen's child process sent a truncated result");
+        std::memcpy(to, data_.data() + pos_, size);
+        pos_ += size;
+    }
+
+private:
+    const std::vector<char>& data_;
+    const std::string& subject_;
+    std::size_t pos_ = 0;
+};
+
+} // namespace
+
+TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double timeLimitSeconds,
+                  const std::string& subject, ChildFault fault, double* seconds)
+{
+    int result[2], log[2];
+    if (::pipe(result) != 0) throw Error(subject, "cannot create a pipe: " + systemErrorMessage(errno));
+    if (::pipe(log) != 0) {
+        const int e = errno;
+        ::close(result[0]);
+        ::close(result[1]);
+        throw Error(subject, "cannot create a pipe: " + systemErrorMessage(e));
+    }
+    std::fflush(nullptr); // else the child's copies of unflushed buffers could be written twice
+    const auto start = std::chrono::steady_clock::now();
+    const pid_t pid = ::fork();
+    if (pid < 0) {
+        const int e = errno;
+        for (int fd : {result[0], result[1], log[0], log[1]}) ::close(fd);
+        throw Error(subject, "cannot start TetGen's process: " + systemErrorMessage(e));
+    }
+    if (pid == 0) {
+        ::close(result[0]);
+        ::close(log[0]);
+        ::dup2(log[1], STDOUT_FILENO);
+        ::dup2(log[1], STDERR_FILENO);
+        ::close(log[1]);
+        // A fresh thread has no exception handlers above it (the caller's, e.g. a test
+        // framework's catch-all, would make TetGen's throw unwind; see childTerminate).
+        std::thread worker([&] { runChild(plc, switches, result[1], fault); });
+        worker.join();
+        ::_exit(kExitSendFailed); // not reached: runChild exits
+    }
+    ::close(result[1]);
+    ::close(log[1]);
+
+    // Read both pipes until they close (or the time runs out), then reap the child.
+    std::vector<char> data;
+    std::string output;
+    bool timedOut = false;
+    pollfd fds[2] = {{result[0], POLLIN, 0}, {log[0], POLLIN, 0}};
+    int open = 2;
+    char buffer[1 << 16];
+    auto remainingMs = [&]() -> int {
+        if (timeLimitSeconds <= 0) return -1;
+        const double left = timeLimitSeconds - std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        return left <= 0 ? 0 : static_cast<int>(std::ceil(left * 1000.0));
+    };
+    while (open > 0) {
+        const int wait = remainingMs();
+        if (wait == 0) { timedOut = true; break; }
+        const int ready = ::poll(fds, 2, wait);
+        if (ready < 0) {
+            if (errno == EINTR) continue;
+            break;
+        }
+        if (ready == 0) continue; // the next remainingMs() reports the timeout
+        for (int k = 0; k < 2; ++k) {
+            if (fds[k].fd < 0 || !(fds[k].revents & (POLLIN | POLLHUP | POLLERR))) continue;
+            const ssize_t got = ::read(fds[k].fd, buffer, sizeof buffer);
+            if (got < 0 && errno == EINTR) continue;
+            if (got <= 0) {
+                ::close(fds[k].fd);
+                fds[k].fd = -1;
+                --open;
+            } else if (k == 0) {
+                data.insert(data.end(), buffer, buffer + got);
+            } else {
+                output.append(buffer, static_cast<std::size_t>(got));
+                if (output.size() > 8192) output.erase(0, output.size() - 8192);
+            }
+        }
+    }
+    for (const pollfd& p : fds)
+        if (p.fd >= 0) ::close(p.fd);
+    if (timedOut) ::kill(pid, SIGKILL);
+    int status = 0;
+    while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {}
+    if (seconds) *seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+    if (timedOut) {
+        char limit[32];
+        std::snprintf(limit, sizeof limit, "%g", timeLimitSeconds);
+        throw Error(subject, std::string("TetGen did not finish within the time limit of ") + limit + " s");
+    }
+    const std::string printed = lastLine(output);
+    const std::string said = printed.empty() ? "" : " (TetGen: " + printed + ")";
+    if (WIFSIGNALED(status)) {
+        const int sig = WTERMSIG(status);
+        throw Error(subject, "TetGen crashed (signal " + std::to_string(sig) + ", " + ::strsignal(sig) + ")" +
+                                 (sig == SIGKILL ? ", perhaps out of memory" : "") + said);
+    }
+    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+        const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+        if (code == kExitSendFailed) throw Error(subject, "TetGen's child process could not send its result");
+        // TetGen built without TETLIBRARY exits with its error code.
+        throw Error(subject, tetgenCodeMessage(code) + said);
+    }
+
+    Reader reader(data, subject);
+    const auto tag = reader.value<std::uint32_t>();
+    if (tag == kResultError) {
+        const auto kind = reader.value<std::int32_t>();
+        const auto code = reader.value<std::int32_t>();
+        std::string message(reader.value<std::uint32_t>(), '\0');
+        reader.bytes(message.data(), message.size());
+        if (kind == TetgenCode) throw Error(subject, tetgenCodeMessage(code) + said);
+        if (kind == OutOfMemory) throw Error(subject, "TetGen ran out of memory");
+        throw Error(subject, "TetGen failed: " + message);
+    }
+    if (tag != kResultOk) throw Error(subject, "TetGen's child process sent no result" + said);
+    std::int64_t counts[5];
+    reader.bytes(counts, sizeof counts);
+    const std::int64_t np = counts[0], nt = counts[1], corners = counts[2], nattr = counts[3], nf = counts[4];
+    if (corners != 4) throw Error(subject, "TetGen returned " + std::to_string(corners) + "-node tetrahedra");
+
+    TetMesh mesh;
+    std::vector<double> coords(static_cast<std::size_t>(3 * np));
+    reader.bytes(coords.data(), coords.size() * sizeof(double));
+    mesh.points.resize(static_cast<std::size_t>(np));
+    for (std::int64_t i = 0; i < np; ++i) mesh.points[i] = Vec3(coords[3 * i], coords[3 * i + 1], coords[3 * i + 2]);
+    mesh.tetrahedra.resize(static_cast<std::size_t>(nt));
+    reader.bytes(mesh.tetrahedra.data(), mesh.tetrahedra.size() * sizeof(Tetrahedron));
+    std::vector<double> attributes(static_cast<std::size_t>(nattr * nt));
+    reader.bytes(attributes.data(), attributes.size() * sizeof(double));
+    mesh.regions.assign(static_cast<std::size_t>(nt), 0);
+    for (std::int64_t t = 0; t < nt; ++t) {
+        Tetrahedron& tet = mesh.tetrahedra[t];
+        for (int v : tet)
+            if (v < 0 || v >= np) throw Error(subject, "TetGen returned a tetrahedron with a bad vertex index");
+        if (tetrahedronVolume(mesh.points[tet[0]], mesh.points[tet[1]], mesh.points[tet[2]], mesh.points[tet[3]]) < 0)
+            std::swap(tet[2], tet[3]);
+        if (nattr > 0) mesh.regions[t] = static_cast<int>(std::lround(attributes[nattr * t]));
+    }
+    std::vector<Triangle> faces(static_cast<std::size_t>(nf));
+    std::vector<int> facetIds(static_cast<std::size_t>(nf));
+    reader.bytes(faces.data(), faces.size() * sizeof(Triangle));
+    reader.bytes(facetIds.data(), facetIds.size() * sizeof(int));
+    mesh.faces.reserve(faces.size());
+    mesh.faceMarkers.reserve(faces.size());
+    for (std::size_t f = 0; f < faces.size(); ++f) {
+        Triangle tri = faces[f];
+        for (int v : tri)
+            if (v < 0 || v >= np) throw Error(subject, "TetGen returned a face with a bad vertex index");
+        const int facet = facetIds[f] - 1;
+        if (facet < 0 || facet >= static_cast<int>(plc.facets.size())) continue; // not on an input facet
+        const Triangle& src = plc.facets[facet];
+        const Vec3 srcNormal = OpenMesh::cross(plc.points[src[1]] - plc.points[src[0]], plc.points[src[2]] - plc.points[src[0]]);
+        const Vec3 normal = OpenMesh::cross(mesh.points[tri[1]] - mesh.points[tri[0]], mesh.points[tri[2]] - mesh.points[tri[0]]);
+        if (OpenMesh::dot(normal, srcNormal) < 0) std::swap(tri[1], tri[2]);
+        mesh.faces.push_back(tri);
+        mesh.faceMarkers.push_back(plc.facetMarkers[facet]);
+    }
+    return mesh;
+}
+
+TetMesh tetrahedralizeSurfaces(const TetrahedralizeOptions& options, TetMeshReport* report)
+{
+    const TetgenPlc plc = buildTetgenPlc(options);
+    const std::string switches = tetgenSwitches(options, plc);
+    double seconds = 0;
+    TetMesh mesh = runTetgen(plc, switches, options.timeLimitSeconds, options.subject, options.childFault, &seconds);
+    if (mesh.tetrahedra.empty()) throw Error(options.subject, "TetGen produced no tetrahedra");
+    if (report) {
+        *report = computeTetMeshReport(mesh);
+        report->seconds = seconds;
+    }
+    return mesh;
+}
+
+} // namespace myomesh

@@ -1,0 +1,97 @@
+#pragma once
+/// \file tetrahedralize.h
+/// Volumetric meshing with TetGen: closed surfaces (plus a bounding sphere or box) become a
+/// piecewise linear complex with region seeds, holes and face markers; TetGen runs in a
+/// forked child process under a time limit, so its aborts, crashes and thrown error codes
+/// become Error exceptions instead of taking the caller down.
+#include "tetmesh/tet_mesh.h"
+
+#include <string>
+#include <vector>
+
+namespace myomesh {
+
+/// What the volume just inside a surface (and outside the surfaces nested in it) is.
+enum class SurfaceInterior {
+    Region, ///< meshed, with the surface's region id (e.g. cytosol inside the cell boundary)
+    Hole    ///< left empty (e.g. T-tubule lumen, Fig. 4H)
+};
+
+/// One closed input surface.
+struct TetSurface {
+    TriangleMesh mesh;
+    std::string name;   ///< for messages (the file it came from); "" gives "surface <i+1>"
+    SurfaceInterior interior = SurfaceInterior::Region;
+    int region = 0;     ///< region id of its interior; 0 gives i + 2 (the bound's region is 1)
+    int marker = 0;     ///< face marker of its triangles; 0 gives the mesh's own markers when it has them, else i + 2
+    double maxVolume = 0; ///< largest tetrahedron in its region, nm^3; 0: the global bound only
+};
+
+enum class BoundingDomain { None, Sphere, Box };
+
+/// Test hook: makes the TetGen child process fail on purpose.
+enum class ChildFault { None, Crash, Abort };
+
+struct TetrahedralizeOptions {
+    std::vector<TetSurface> surfaces;
+    /// The domain around the surfaces. Sphere: centred on the surfaces' bounding box,
+    /// radius boundFactor x its half-diagonal. Box: the bounding box scaled by boundFactor
+    /// about its centre (or boundBoxMin/boundBoxMax when those are set).
+    BoundingDomain bound = BoundingDomain::Sphere;
+    double boundFactor = 2.0;
+    int boundSubdivisions = 3; ///< icosphere level of the bounding sphere (20 * 4^s triangles)
+    Vec3 boundBoxMin{0, 0, 0}, boundBoxMax{0, 0, 0};
+    int boundRegion = 1, boundMarker = 1;
+    double boundMaxVolume = 0; ///< nm^3, 0: the global bound only
+
+    double radiusEdgeRatio = 2.0; ///< -q bound on circumradius / shortest edge; 0: no quality refinement
+    double minDihedralDeg = 0;    ///< -q.../D lower bound on dihedral angles (needs radiusEdgeRatio > 0)
+    double maxVolume = 0;         ///< -a global bound on tetrahedron volume, nm^3; 0: none
+    bool preserveSurface = false; ///< -Y: no Steiner points on the input surfaces (volume and quality bounds may then be missed next to them)
+    double timeLimitSeconds = 0;  ///< TetGen is killed after this; 0: no limit
+    std::string subject = "tetmesh"; ///< the subject of TetGen's errors (the output file)
+    std::string extraSwitches;    ///< appended to the switches (expert use)
+    ChildFault childFault = ChildFault::None;
+};
+
+/// The piecewise linear complex handed to TetGen. Each input triangle is its own facet;
+/// its TetGen marker is its index + 1, so every output face maps back to the triangle it
+/// lies on (for its orientation and the user's marker).
+struct TetgenPlc {
+    struct Region {
+        Vec3 point;
+        int id = 0;
+        double maxVolume = 0;
+    };
+    std::vector<Vec3> points;
+    std::vector<Triangle> facets;   ///< wound outward of the surface they belong to
+    std::vector<int> facetMarkers;  ///< the user's marker of each facet
+    std::vector<int> facetSurface;  ///< index into the surfaces; surfaces.size() for the bound
+    std::vector<Vec3> holes;
+    std::vector<Region> regions;
+    std::vector<int> parent;        ///< per surface: the surface it is nested in, -1 for none (the bound)
+};
+
+/// Validates the surfaces (closed, manifold, consistently oriented, no degenerate
+/// triangles, no self-intersections, no two crossing, all inside the bound), finds how
+/// they nest and places region and hole seeds. Throws Error naming the offending surface
+/// (with the first few offending triangles) or the option.
+TetgenPlc buildTetgenPlc(const TetrahedralizeOptions& options);
+
+/// TetGen's switches for \p options: p (PLC), z (zero-based), A (region attributes),
+/// q ratio/dihedral, a (global and per region), Y, Q (quiet).
+std::string tetgenSwitches(const TetrahedralizeOptions& options, const TetgenPlc& plc);
+
+/// Runs TetGen on \p plc with \p switches in a child process; kills it after
+/// \p timeLimitSeconds (0: none). Throws Error(subject, ...) for TetGen's error codes,
+/// signals, exits and the time limit.
+TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double timeLimitSeconds,
+                  const std::string& subject, ChildFault fault = ChildFault::None, double* seconds = nullptr);
+
+/// The whole step: buildTetgenPlc, tetgenSwitches, runTetgen; fills \p report when given.
+TetMesh tetrahedralizeSurfaces(const TetrahedralizeOptions& options, TetMeshReport* report = nullptr);
+
+/// Generalized winding number of \p mesh at \p p (about +-1 inside a closed surface, 0 outside).
+double windingNumber(const TriangleMesh& mesh, const Vec3& p);
+
+} // namespace myomesh

@@ -1,0 +1,707 @@
+// Volumetric meshing with TetGen: region volumes against the analytic and the polyhedral
+// values, marked faces on their surfaces, every writer read back, input errors, crashes
+// and the time limit.
+#include "core/error.h"
+#include "mesh/mesh_quality.h"
+#include "mesh/shape_meshes.h"
+#include "tetmesh/tet_mesh_file.h"
+#include "tetmesh/tetrahedralize.h"
+#include "test_support.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <regex>
+#include <set>
+#include <sstream>
+
+namespace myomesh {
+namespace {
+
+using test::fileExists;
+using test::ScratchDir;
+
+TetSurface surface(TriangleMesh mesh, const std::string& name, SurfaceInterior interior = SurfaceInterior::Region)
+{
+    TetSurface s;
+    s.mesh = std::move(mesh);
+    s.name = name;
+    s.interior = interior;
+    return s;
+}
+
+double regionVolume(const TetMeshReport& r, int id)
+{
+    for (const TetRegionReport& g : r.regions)
+        if (g.id == id) return g.volume;
+    return 0;
+}
+
+std::size_t regionTets(const TetMeshReport& r, int id)
+{
+    for (const TetRegionReport& g : r.regions)
+        if (g.id == id) return g.tetrahedra;
+    return 0;
+}
+
+/// The marked faces with marker \p m as a triangle mesh (for area and enclosed volume).
+TriangleMesh facesWithMarker(const TetMesh& mesh, int m)
+{
+    TriangleMesh out;
+    out.vertices = mesh.points;
+    for (std::size_t k = 0; k < mesh.faces.size(); ++k)
+        if (mesh.faceMarkers[k] == m) out.triangles.push_back(mesh.faces[k]);
+    return out;
+}
+
+double area(const TriangleMesh& m)
+{
+    double a = 0;
+    for (const Triangle& t : m.triangles)
+        a += 0.5 * OpenMesh::cross(m.vertices[t[1]] - m.vertices[t[0]], m.vertices[t[2]] - m.vertices[t[0]]).norm();
+    return a;
+}
+
+/// The radius of the bounding sphere tetrahedralizeSurfaces builds for \p surfaces: factor x
+/// the half-diagonal of their bounding box, centred on it.
+double expectedBoundRadius(const std::vector<TetSurface>& surfaces, double factor, Vec3* center = nullptr)
+{
+    Vec3 lo(1e300, 1e300, 1e300), hi(-1e300, -1e300, -1e300);
+    for (const TetSurface& s : surfaces)
+        for (const Vec3& v : s.mesh.vertices) {
+            lo.minimize(v);
+            hi.maximize(v);
+        }
+    if (center) *center = (lo + hi) * 0.5;
+    return factor * 0.5 * (hi - lo).norm();
+}
+
+TriangleMesh expectedBoundSphere(const std::vector<TetSurface>& surfaces, double factor, int subdivisions)
+{
+    Vec3 center;
+    const double radius = expectedBoundRadius(surfaces, factor, &center);
+    return sphereMesh(center, radius, subdivisions);
+}
+
+/// Checks that every face with marker \p m lies on \p input: all faces together enclose the
+/// same signed volume and have the same area (Steiner points stay in the facets), and each
+/// face vertex is in the radial band [rmin, rmax] about \p center when rmax > 0.
+void expectFacesOn(const TetMesh& mesh, int m, const TriangleMesh& input)
+{
+    const TriangleMesh faces = facesWithMarker(mesh, m);
+    ASSERT_FALSE(faces.triangles.empty()) << "marker " << m;
+    const double v = enclosedVolume(input);
+    EXPECT_NEAR(enclosedVolume(faces), v, 1e-9 * std::abs(v)) << "marker " << m << ": faces wound outward and cover the surface";
+    EXPECT_NEAR(area(faces), area(input), 1e-9 * area(input)) << "marker " << m;
+}
+
+void expectRadialBand(const TetMesh& mesh, int m, const Vec3& center, double rmin, double rmax)
+{
+    for (std::size_t k = 0; k < mesh.faces.size(); ++k) {
+        if (mesh.faceMarkers[k] != m) continue;
+        for (int v : mesh.faces[k]) {
+            const double r = (mesh.points[v] - center).norm();
+            ASSERT_GE(r, rmin * (1 - 1e-12)) << "face " << k << " marker " << m;
+            ASSERT_LE(r, rmax * (1 + 1e-12)) << "face " << k << " marker " << m;
+        }
+    }
+}
+
+TEST(Tetmesh, SphereInSphereRegionVolumes)
+{
+    const double r = 1000;
+    TetrahedralizeOptions o;
+    o.surfaces.push_back(surface(sphereMesh({0, 0, 0}, r, 4), "inner"));
+    o.boundFactor = 2.0;
+    o.boundSubdivisions = 4;
+    TetMeshReport report;
+    const TetMesh mesh = tetrahedralizeSurfaces(o, &report);
+
+    const TriangleMesh bound = expectedBoundSphere(o.surfaces, 2.0, 4);
+    const double R = expectedBoundRadius(o.surfaces, 2.0);
+    const double inner = enclosedVolume(o.surfaces[0].mesh), outer = enclosedVolume(bound);
+    ASSERT_EQ(report.regions.size(), 2u);
+    EXPECT_GT(regionTets(report, 1), 0u);
+    EXPECT_GT(regionTets(report, 2), 0u);
+    // Polyhedral volumes to rounding; analytic within 1%.
+    EXPECT_NEAR(regionVolume(report, 2), inner, 1e-9 * inner);
+    EXPECT_NEAR(regionVolume(report, 1), outer - inner, 1e-9 * outer);
+    EXPECT_NEAR(report.volume, outer, 1e-9 * outer);
+    EXPECT_NEAR(regionVolume(report, 2), 4.0 / 3.0 * M_PI * r * r * r, 0.01 * 4.0 / 3.0 * M_PI * r * r * r);
+    const double shell = 4.0 / 3.0 * M_PI * (R * R * R - r * r * r);
+    EXPECT_NEAR(regionVolume(report, 1), shell, 0.01 * shell);
+
+    // Marked faces: marker 2 on the inner sphere, marker 1 on the bound, no other.
+    std::set<int> markers(mesh.faceMarkers.begin(), mesh.faceMarkers.end());
+    EXPECT_EQ(markers, (std::set<int>{1, 2}));
+    expectFacesOn(mesh, 2, o.surfaces[0].mesh);
+    expectFacesOn(mesh, 1, bound);
+    // Icosphere triangles lie between the inscribed radius of their flattest face and r.
+    expectRadialBand(mesh, 2, {0, 0, 0}, 0.995 * r, r);
+    expectRadialBand(mesh, 1, {0, 0, 0}, 0.995 * R, R);
+
+    // Report consistency.
+    EXPECT_EQ(report.tetrahedra, mesh.tetrahedra.size());
+    std::size_t binned = 0;
+    for (std::size_t b : report.dihedralHistogram) binned += b;
+    EXPECT_EQ(binned, 6 * report.tetrahedra);
+    EXPECT_GT(report.minDihedralDeg, 0.0);
+    EXPECT_LT(report.maxDihedralDeg, 180.0);
+    for (std::size_t t = 0; t < mesh.tetrahedra.size(); ++t) {
+        const Tetrahedron& q = mesh.tetrahedra[t];
+        ASSERT_GT(tetrahedronVolume(mesh.points[q[0]], mesh.points[q[1]], mesh.points[q[2]], mesh.points[q[3]]), 0.0);
+    }
+    const nlohmann::json j = tetMeshReportJson(report);
+    EXPECT_EQ(j["tetrahedra"], report.tetrahedra);
+    EXPECT_EQ(j["regions"].size(), 2u);
+    EXPECT_EQ(j["regions"][1]["id"], 2);
+    EXPECT_DOUBLE_EQ(j["regions"][1]["volume"].get<double>(), regionVolume(report, 2));
+}
+
+TEST(Tetmesh, TorusInSphereRegionVolumes)
+{
+    const double R = 1000, r = 300;
+    TetrahedralizeOptions o;
+    o.surfaces.push_back(surface(torusMesh({0, 0, 0}, R, r, 80, 40), "torus"));
+    o.boundSubdivisions = 3;
+    TetMeshReport report;
+    const TetMesh mesh = tetrahedralizeSurfaces(o, &report);
+    const double torus = enclosedVolume(o.surfaces[0].mesh);
+    const double analytic = 2 * M_PI * M_PI * R * r * r;
+    EXPECT_NEAR(regionVolume(report, 2), torus, 1e-9 * torus);
+    EXPECT_NEAR(regionVolume(report, 2), analytic, 0.01 * analytic);
+    const TriangleMesh bound = expectedBoundSphere(o.surfaces, 2.0, 3);
+    const double outer = enclosedVolume(bound);
+    EXPECT_NEAR(report.volume, outer, 1e-9 * outer);
+    EXPECT_NEAR(regionVolume(report, 1), outer - torus, 1e-9 * outer);
+    expectFacesOn(mesh, 2, o.surfaces[0].mesh);
+    expectFacesOn(mesh, 1, bound);
+    // Every torus face vertex is on the tube: distance r from the core circle (polygon
+    // vertices exactly, Steiner points inside the flat facets a little less).
+    for (std::size_t k = 0; k < mesh.faces.size(); ++k) {
+        if (mesh.faceMarkers[k] != 2) continue;
+        for (int v : mesh.faces[k]) {
+            const Vec3& p = mesh.points[v];
+            const double d = std::hypot(std::hypot(p[0], p[1]) - R, p[2]);
+            ASSERT_LE(d, r * 1.005); // inner chords of the 80-gon lie a little farther out
+            ASSERT_GE(d, r * 0.99);
+        }
+    }
+}
+
+TEST(Tetmesh, HoleVersusRegionAndNesting)
+{
+    // A cell (sphere) with a T-tubule (torus) inside, in the bound: the lumen meshed as its
+    // own region, or left empty as a hole (Fig. 4H).
+    const TriangleMesh cell = sphereMesh({0, 0, 0}, 3000, 3);
+    const TriangleMesh tubule = torusMesh({0, 0, 0}, 1500, 400, 48, 24);
+    for (SurfaceInterior lumen : {SurfaceInterior::Region, SurfaceInterior::Hole}) {
+        TetrahedralizeOptions o;
+        o.surfaces.push_back(surface(cell, "cell"));
+        o.surfaces.push_back(surface(tubule, "tubule", lumen));
+        o.surfaces[0].region = 10;
+        o.surfaces[1].region = 20;
+        o.surfaces[0].marker = 5;
+        o.surfaces[1].marker = 6;
+        const TetgenPlc plc = buildTetgenPlc(o);
+        EXPECT_EQ(plc.parent, (std::vector<int>{-1, 0}));
+        TetMeshReport report;
+        const TetMesh mesh = tetrahedralizeSurfaces(o, &report);
+        const double vc = enclosedVolume(cell), vt = enclosedVolume(tubule);
+        const double outer = enclosedVolume(expectedBoundSphere(o.surfaces, 2.0, 3));
+        EXPECT_NEAR(regionVolume(report, 10), vc - vt, 1e-9 * vc);
+        EXPECT_NEAR(regionVolume(report, 1), outer - vc, 1e-9 * outer);
+        if (lumen == SurfaceInterior::Region) {
+            EXPECT_NEAR(regionVolume(report, 20), vt, 1e-9 * vt);
+            EXPECT_EQ(report.regions.size(), 3u);
+            EXPECT_NEAR(report.volume, outer, 1e-9 * outer);
+        } else {
+            EXPECT_EQ(regionTets(report, 20), 0u);
+            EXPECT_EQ(report.regions.size(), 2u);
+            EXPECT_NEAR(report.volume, outer - vt, 1e-9 * outer);
+        }
+        expectFacesOn(mesh, 5, cell);
+        expectFacesOn(mesh, 6, tubule);
+    }
+}
+
+TEST(Tetmesh, NoBoundMeshesTheInside)
+{
+    TetrahedralizeOptions o;
+    o.surfaces.push_back(surface(boxMesh({0, 0, 0}, {1000, 2000, 500}), "box"));
+    o.bound = BoundingDomain::None;
+    TetMeshReport report;
+    const TetMesh mesh = tetrahedralizeSurfaces(o, &report);
+    ASSERT_EQ(report.regions.size(), 1u);
+    EXPECT_EQ(report.regions[0].id, 2);
+    EXPECT_NEAR(report.volume, 1e9, 1e-3);
+    expectFacesOn(mesh, 2, o.surfaces[0].mesh);
+}
+
+TEST(Tetmesh, BoxBoundAndSurfaceMarkers)
+{
+    TetrahedralizeOptions o;
+    TriangleMesh s = sphereMesh({100, 200, 300}, 500, 2);
+    s.markers.assign(s.triangles.size(), 7);
+    for (std::size_t t = 0; t < s.triangles.size() / 2; ++t) s.markers[t] = 8; // two patches
+    o.surfaces.push_back(surface(s, "patches"));
+    o.bound = BoundingDomain::Box;
+    o.boundBoxMin = {-2000, -2000, -2000};
+    o.boundBoxMax = {2000, 2000, 3000};
+    o.boundMarker = 3;
+    TetMeshReport report;
+    const TetMesh mesh = tetrahedralizeSurfaces(o, &report);
+    EXPECT_NEAR(report.volume, 4000.0 * 4000.0 * 5000.0, 1e-9 * 8e10);
+    const std::set<int> markers(mesh.faceMarkers.begin(), mesh.faceMarkers.end());
+    EXPECT_EQ(markers, (std::set<int>{3, 7, 8}));
+    TriangleMesh both = facesWithMarker(mesh, 7);
+    const TriangleMesh eight = facesWithMarker(mesh, 8);
+    both.triangles.insert(both.triangles.end(), eight.triangles.begin(), eight.triangles.end());
+    EXPECT_NEAR(enclosedVolume(both), enclosedVolume(s), 1e-9 * enclosedVolume(s));
+    for (std::size_t k = 0; k < mesh.faces.size(); ++k)
+        if (mesh.faceMarkers[k] == 3)
+            for (int v : mesh.faces[k]) {
+                const Vec3& p = mesh.points[v];
+                auto near = [](double a, double b) { return std::abs(a - b) <= 1e-9 * 3000; };
+                const bool onBox = near(std::abs(p[0]), 2000) || near(std::abs(p[1]), 2000) || near(p[2], -2000) || near(p[2], 3000);
+                ASSERT_TRUE(onBox) << "face " << k;
+            }
+}
+
+TEST(Tetmesh, VolumeBoundsAndSurfacePreservation)
+{
+    TetrahedralizeOptions o;
+    o.surfaces.push_back(surface(sphereMesh({0, 0, 0}, 1000, 2), "inner"));
+    o.surfaces[0].maxVolume = 1e6; // region 2 only
+    o.maxVolume = 5e8;             // everywhere
+    o.radiusEdgeRatio = 1.5;
+    o.minDihedralDeg = 10;
+    const TetgenPlc plc = buildTetgenPlc(o);
+    const std::string switches = tetgenSwitches(o, plc);
+    EXPECT_NE(switches.find("q1.5/10"), std::string::npos) << switches;
+    EXPECT_NE(switches.find("a500000000a"), std::string::npos) << switches;
+    EXPECT_EQ(switches.find('Y'), std::string::npos) << switches;
+    const TetMesh mesh = tetrahedralizeSurfaces(o);
+    std::size_t inRegion2 = 0;
+    for (std::size_t t = 0; t < mesh.tetrahedra.size(); ++t) {
+        const Tetrahedron& q = mesh.tetrahedra[t];
+        const double v = tetrahedronVolume(mesh.points[q[0]], mesh.points[q[1]], mesh.points[q[2]], mesh.points[q[3]]);
+        ASSERT_LE(v, (mesh.regions[t] == 2 ? 1e6 : 5e8) * (1 + 1e-9)) << "tet " << t << " region " << mesh.regions[t];
+        inRegion2 += mesh.regions[t] == 2;
+    }
+    EXPECT_GE(inRegion2, static_cast<std::size_t>(enclosedVolume(o.surfaces[0].mesh) / 1e6));
+    // Refinement splits the surface triangles ...
+    EXPECT_GT(facesWithMarker(mesh, 2).triangles.size(), o.surfaces[0].mesh.triangles.size());
+    // ... unless -Y keeps exactly the input triangles (volume bounds may then be missed
+    // next to the surface: TetGen rejects Steiner points that would split it).
+    o.preserveSurface = true;
+    EXPECT_NE(tetgenSwitches(o, plc).find('Y'), std::string::npos);
+    const TetMesh kept = tetrahedralizeSurfaces(o);
+    EXPECT_EQ(facesWithMarker(kept, 2).triangles.size(), o.surfaces[0].mesh.triangles.size());
+    expectFacesOn(kept, 2, o.surfaces[0].mesh);
+}
+
+TEST(Tetmesh, WindingNumber)
+{
+    const TriangleMesh s = sphereMesh({0, 0, 0}, 1, 2);
+    EXPECT_NEAR(windingNumber(s, {0.1, 0.2, 0.3}), 1.0, 1e-9);
+    EXPECT_NEAR(windingNumber(s, {2, 0, 0}), 0.0, 1e-9);
+}
+
+// ---------------------------------------------------------------------------------------
+// Errors
+
+void expectError(const TetrahedralizeOptions& o, const std::string& subject, const std::string& words)
+{
+    try {
+        tetrahedralizeSurfaces(o);
+        FAIL() << "expected an error about " << words;
+    } catch (const Error& e) {
+        EXPECT_EQ(e.subject(), subject) << e.what();
+        EXPECT_NE(e.problem().find(words), std::string::npos) << e.problem();
+    }
+}
+
+TEST(TetmeshErrors, SelfIntersectingSurface)
+{
+    TriangleMesh s = sphereMesh({0, 0, 0}, 1000, 2);
+    // Push the vertex on +x through the sphere and out on the other side.
+    std::size_t far = 0;
+    for (std::size_t i = 0; i < s.vertices.size(); ++i)
+        if (s.vertices[i][0] > s.vertices[far][0]) far = i;
+    s.vertices[far] = Vec3(-1500, 0, 0);
+    TetrahedralizeOptions o;
+    o.surfaces.push_back(surface(s, "bad.off"));
+    expectError(o, "bad.off", "intersects itself");
+    try {
+        tetrahedralizeSurfaces(o);
+    } catch (const Error& e) {
+        EXPECT_TRUE(std::regex_search(e.problem(), std::regex("\\(\\d+, \\d+\\)"))) << e.problem(); // offending triangles
+    }
+}
+
+TEST(TetmeshErrors, OpenSurface)
+{
+    TriangleMesh s = sphereMesh({0, 0, 0}, 1000, 2);
+    s.triangles.pop_back();
+    TetrahedralizeOptions o;
+    o.surfaces.push_back(surface(s, "open.off"));
+    expectError(o, "open.off", "not closed");
+}
+
+TEST(TetmeshErrors, InconsistentOrientation)
+{
+    TriangleMesh s = sphereMesh({0, 0, 0}, 1000, 2);
+    std::swap(s.triangles[0][1], s.triangles[0][2]);
+    TetrahedralizeOptions o;
+    o.surfaces.push_back(surface(s, "flipped.off"));
+    expectError(o, "flipped.off", "oriented inconsistently");
+}
+
+TEST(TetmeshErrors, CrossingSurfaces)
+{
+    TetrahedralizeOptions o;
+    o.surfaces.push_back(surface(sphereMesh({0, 0, 0}, 1000, 2), "a.off"));
+    o.surfaces.push_back(surface(sphereMesh({1200, 0, 0}, 1000, 2), "b.off"));
+    expectError(o, "a.off", "crosses b.off");
+}
+
+TEST(TetmeshErrors, BoundTooSmall)
+{
+    TetrahedralizeOptions o;
+    o.surfaces.push_back(surface(boxMesh({0, 0, 0}, {1000, 1000, 1000}), "box.off"));
+    o.boundFactor = 1.01; // the icosphere's flat faces cut the box corners
+    o.boundSubdivisions = 1;
+    expectError(o, "box.off", "bounding sphere");
+    o.boundFactor = 0.5;
+    expectError(o, "--bound-sphere", "greater than 1");
+}
+
+TEST(TetmeshErrors, TimeLimitKillsTetgenAndLeavesNoOutput)
+{
+    ScratchDir dir;
+    const std::string out = dir.file("big.vtu");
+    TetrahedralizeOptions o;
+    o.surfaces.push_back(surface(sphereMesh({0, 0, 0}, 1000, 3), "inner"));
+    o.maxVolume = 10; // millions of tetrahedra: far longer than the limit
+    o.timeLimitSeconds = 0.3;
+    o.subject = out;
+    const auto start = std::chrono::steady_clock::now();
+    try {
+        writeTetMesh(out, tetrahedralizeSurfaces(o));
+        FAIL() << "expected the time limit";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.subject(), out);
+        EXPECT_NE(e.problem().find("time limit of 0.3 s"), std::string::npos) << e.problem();
+    }
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 5.0);
+    EXPECT_FALSE(fileExists(out));
+}
+
+TEST(TetmeshErrors, ChildCrashAndAbortBecomeErrors)
+{
+    TetrahedralizeOptions o;
+    o.surfaces.push_back(surface(sphereMesh({0, 0, 0}, 1000, 1), "inner"));
+    o.subject = "out.vtu";
+    o.childFault = ChildFault::Crash;
+    expectError(o, "out.vtu", "TetGen crashed (signal 11");
+    o.childFault = ChildFault::Abort;
+    expectError(o, "out.vtu", "TetGen crashed (signal 6");
+    // And the same call without the fault works.
+    o.childFault = ChildFault::None;
+    EXPECT_GT(tetrahedralizeSurfaces(o).tetrahedra.size(), 0u);
+}
+
+TEST(TetmeshErrors, TetgenErrorCodeBecomesError)
+{
+    // Bypass our checks: two crossing boxes straight into TetGen, which throws its
+    // self-intersection code.
+    TetgenPlc plc;
+    for (const TriangleMesh& m : {boxMesh({0, 0, 0}, {2, 2, 2}), boxMesh({1, 1, 1}, {3, 3, 3})}) {
+        const int offset = static_cast<int>(plc.points.size());
+        plc.points.insert(plc.points.end(), m.vertices.begin(), m.vertices.end());
+        for (const Triangle& t : m.triangles) {
+            plc.facets.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
+            plc.facetMarkers.push_back(1);
+            plc.facetSurface.push_back(0);
+        }
+    }
+    try {
+        runTetgen(plc, "pzQ", 10, "crossing");
+        FAIL() << "TetGen accepted crossing facets";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.subject(), "crossing");
+        EXPECT_NE(e.problem().find("intersecting input facets"), std::string::npos) << e.problem();
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Writers, read back
+
+TetMesh smallMesh(TetMeshReport* report)
+{
+    TetrahedralizeOptions o;
+    o.surfaces.push_back(surface(sphereMesh({0, 0, 0}, 1000, 2), "inner"));
+    o.surfaces.push_back(surface(sphereMesh({0, 0, 0}, 400, 1), "core", SurfaceInterior::Hole));
+    o.boundSubdivisions = 2;
+    return tetrahedralizeSurfaces(o, report);
+}
+
+std::string slurp(const std::string& path)
+{
+    std::ifstream in(path);
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+/// Data lines of a TetGen file (comments and blank lines dropped), split into numbers.
+std::vector<std::vector<double>> tetgenRows(const std::string& path)
+{
+    std::vector<std::vector<double>> rows;
+    std::ifstream in(path);
+    std::string line;
+    while (std::getline(in, line)) {
+        const auto hash = line.find('#');
+        if (hash != std::string::npos) line.resize(hash);
+        std::istringstream s(line);
+        std::vector<double> row;
+        double v;
+        while (s >> v) row.push_back(v);
+        if (!row.empty()) rows.push_back(row);
+    }
+    return rows;
+}
+
+std::map<int, std::size_t> countBy(const std::vector<int>& v)
+{
+    std::map<int, std::size_t> c;
+    for (int x : v) ++c[x];
+    return c;
+}
+
+TEST(TetmeshFiles, TetgenSetReadBack)
+{
+    TetMeshReport report;
+    const TetMesh mesh = smallMesh(&report);
+    ScratchDir dir;
+    Provenance p;
+    p.version = "test";
+    p.commandLine = "myomesh tetmesh --json";
+    TetMeshWriteOptions options;
+    options.provenance = p;
+    writeTetMesh(dir.file("m.node"), mesh, options);
+    EXPECT_NE(slurp(dir.file("m.node")).find("# myomesh test: myomesh tetmesh --json"), std::string::npos);
+    const auto nodes = tetgenRows(dir.file("m.node"));
+    const auto eles = tetgenRows(dir.file("m.ele"));
+    const auto faces = tetgenRows(dir.file("m.face"));
+    ASSERT_EQ(nodes[0][0], mesh.points.size());
+    ASSERT_EQ(nodes.size(), mesh.points.size() + 1);
+    for (std::size_t i = 0; i < mesh.points.size(); ++i)
+        ASSERT_EQ(Vec3(nodes[i + 1][1], nodes[i + 1][2], nodes[i + 1][3]), mesh.points[i]); // %.17g round-trips
+    ASSERT_EQ(eles[0][0], mesh.tetrahedra.size());
+    ASSERT_EQ(eles.size(), mesh.tetrahedra.size() + 1);
+    std::vector<int> regions;
+    for (std::size_t t = 1; t < eles.size(); ++t) regions.push_back(static_cast<int>(eles[t][5]));
+    EXPECT_EQ(regions, mesh.regions);
+    ASSERT_EQ(faces[0][0], mesh.faces.size());
+    std::vector<int> markers;
+    for (std::size_t f = 1; f < faces.size(); ++f) markers.push_back(static_cast<int>(faces[f][4]));
+    EXPECT_EQ(markers, mesh.faceMarkers);
+}
+
+TEST(TetmeshFiles, DolfinXmlMcsfMdlReadBack)
+{
+    TetMeshReport report;
+    const TetMesh mesh = smallMesh(&report);
+    ScratchDir dir;
+    writeTetMesh(dir.file("m.xml"), mesh);
+    writeTetMesh(dir.file("m.mcsf"), mesh);
+    writeTetMesh(dir.file("m.mdl"), mesh);
+    EXPECT_TRUE(fileExists(dir.file("m_region.xml")));
+
+    // DOLFIN: cells and domains; each face value names a cell whose local facet (opposite
+    // v_k) has the face's vertices.
+    const std::string xml = slurp(dir.file("m.xml"));
+    std::vector<Tetrahedron> cells;
+    const std::regex cellRe("<tetrahedron index=\"(\\d+)\" v0=\"(\\d+)\" v1=\"(\\d+)\" v2=\"(\\d+)\" v3=\"(\\d+)\"/>");
+    for (std::sregex_iterator it(xml.begin(), xml.end(), cellRe), end; it != end; ++it)
+        cells.push_back({std::stoi((*it)[2]), std::stoi((*it)[3]), std::stoi((*it)[4]), std::stoi((*it)[5])});
+    ASSERT_EQ(cells.size(), mesh.tetrahedra.size());
+    const auto dim2 = xml.find("dim=\"2\"");
+    ASSERT_NE(dim2, std::string::npos);
+    const std::regex valueRe("<value cell_index=\"(\\d+)\" local_entity=\"(\\d+)\" value=\"(\\d+)\"/>");
+    std::vector<int> regions, markers;
+    std::set<std::set<int>> xmlFaces;
+    for (std::sregex_iterator it(xml.begin(), xml.end(), valueRe), end; it != end; ++it) {
+        const int cell = std::stoi((*it)[1]), local = std::stoi((*it)[2]), value = std::stoi((*it)[3]);
+        if (static_cast<std::size_t>(it->position()) < dim2) {
+            regions.push_back(value);
+        } else {
+            markers.push_back(value);
+            std::set<int> f;
+            for (int k = 0; k < 4; ++k)
+                if (k != local) f.insert(cells[cell][k]);
+            xmlFaces.insert(f);
+        }
+    }
+    EXPECT_EQ(regions, mesh.regions);
+    EXPECT_EQ(countBy(markers), countBy(mesh.faceMarkers));
+    std::set<std::set<int>> meshFaces;
+    for (const Triangle& t : mesh.faces) meshFaces.insert({t[0], t[1], t[2]});
+    EXPECT_EQ(xmlFaces, meshFaces);
+
+    // MCSF: counts from the header, materials, face types = markers of opposite faces.
+    const std::string mcsf = slurp(dir.file("m.mcsf"));
+    EXPECT_EQ(mcsf.find("mcsf_begin=1;") != std::string::npos, true);
+    std::smatch m;
+    ASSERT_TRUE(std::regex_search(mcsf, m, std::regex("\\n vertices=(\\d+);")));
+    EXPECT_EQ(std::stoul(m[1]), mesh.points.size());
+    ASSERT_TRUE(std::regex_search(mcsf, m, std::regex("\\nsimplices=(\\d+);")));
+    EXPECT_EQ(std::stoul(m[1]), mesh.tetrahedra.size());
+    std::istringstream in(mcsf.substr(mcsf.find("simp=[")));
+    std::string line;
+    std::vector<int> materials, faceTypes;
+    std::getline(in, line);
+    while (std::getline(in, line) && line != "];") {
+        if (line.empty() || line[0] == '%') continue;
+        std::istringstream s(line);
+        int id, group, material, ft[4], v[4];
+        s >> id >> group >> material >> ft[0] >> ft[1] >> ft[2] >> ft[3] >> v[0] >> v[1] >> v[2] >> v[3];
+        ASSERT_TRUE(s) << line;
+        ASSERT_EQ(Tetrahedron({v[0], v[1], v[2], v[3]}), mesh.tetrahedra[id]);
+        materials.push_back(material);
+        for (int k : ft)
+            if (k) faceTypes.push_back(k);
+    }
+    EXPECT_EQ(materials, mesh.regions);
+    EXPECT_EQ(countBy(faceTypes), countBy(mesh.faceMarkers));
+
+    // MDL: one object per marker, element counts, coordinates in um.
+    const std::string mdl = slurp(dir.file("m.mdl"));
+    for (const auto& [marker, count] : countBy(mesh.faceMarkers)) {
+        const std::string name = "surface_" + std::to_string(marker) + " POLYGON_LIST";
+        const auto at = mdl.find(name);
+        ASSERT_NE(at, std::string::npos) << name;
+        const auto conn = mdl.find("ELEMENT_CONNECTIONS", at), regions = mdl.find("DEFINE_SURFACE_REGIONS", at);
+        const std::string block = mdl.substr(conn, regions - conn);
+        EXPECT_EQ(static_cast<std::size_t>(std::count(block.begin(), block.end(), '[')), count);
+    }
+    ASSERT_TRUE(std::regex_search(mdl, m, std::regex("VERTEX_LIST\\s*\\{\\s*\\[([-0-9.e+]+), ([-0-9.e+]+), ([-0-9.e+]+)\\]")));
+    const Vec3 first(std::stod(m[1]), std::stod(m[2]), std::stod(m[3]));
+    double bestR = 1e300;
+    for (const Vec3& p : mesh.points) bestR = std::min(bestR, (p * 1e-3 - first).norm());
+    EXPECT_LT(bestR, 1e-12);
+}
+
+/// python3 with meshio (Debian's python3-meshio may sit beside another python3), or "".
+std::string pythonWithMeshio()
+{
+    for (const char* py : {"/usr/bin/python3", "python3"})
+        if (std::system((std::string(py) + " -c 'import meshio' >/dev/null 2>&1").c_str()) == 0) return py;
+    return "";
+}
+
+TEST(TetmeshFiles, MeshioReadsVtuMshTetgenDolfin)
+{
+    const std::string py = pythonWithMeshio();
+    if (py.empty()) GTEST_SKIP() << "python3 with meshio not found";
+    TetMeshReport report;
+    const TetMesh mesh = smallMesh(&report);
+    ScratchDir dir;
+    TetMeshWriteOptions options;
+    options.provenance.commandLine = "myomesh tetmesh a.off --json -o m.vtu";
+    options.regionNames[2] = "cytosol";
+    for (const char* name : {"m.vtu", "m.msh", "m.node", "m.xml"}) writeTetMesh(dir.file(name), mesh, options);
+    const std::string script = dir.file("read.py");
+    std::ofstream(script) << R"(import json, sys, warnings
+import numpy as np
+import meshio
+warnings.simplefilter("ignore")
+out = {}
+for name in sys.argv[2:]:
+    m = meshio.read(sys.argv[1] + "/" + name)
+    r = {"points": len(m.points)}
+    for block in m.cells:
+        r[block.type] = r.get(block.type, 0) + len(block.data)
+    tet = np.concatenate([b.data for b in m.cells if b.type == "tetra"])
+    p = m.points[tet]
+    vol = np.abs(np.einsum("ij,ij->i", p[:, 1] - p[:, 0], np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 0]))) / 6
+    r["volume"] = float(vol.sum())
+    for key, blocks in m.cell_data.items():
+        values = [int(v) for b, data in zip(m.cells, blocks) for v in data] if len(blocks) == len(m.cells) else [int(v) for v in blocks[0]]
+        counts = {}
+        for v in values: counts[str(v)] = counts.get(str(v), 0) + 1
+        r["data:" + key] = counts
+    if m.field_data:
+        r["names"] = {k: [int(x) for x in v] for k, v in m.field_data.items()}
+    out[name] = r
+print(json.dumps(out))
+)";
+    const std::string result = dir.file("result.json");
+    const std::string cmd = py + " " + script + " " + dir.path() + " m.vtu m.msh m.node m.xml >" + result + " 2>" + dir.file("err");
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(dir.file("err"));
+    const nlohmann::json j = nlohmann::json::parse(slurp(result));
+
+    using Counts = std::map<std::string, std::size_t>;
+    Counts regionCounts, markerCounts;
+    for (const auto& [id, n] : countBy(mesh.regions)) regionCounts[std::to_string(id)] = n;
+    for (const auto& [id, n] : countBy(mesh.faceMarkers)) markerCounts[std::to_string(id)] = n;
+    for (const char* name : {"m.vtu", "m.msh", "m.node", "m.xml"}) {
+        SCOPED_TRACE(name);
+        const nlohmann::json& r = j[name];
+        EXPECT_EQ(r["points"], mesh.points.size());
+        EXPECT_EQ(r["tetra"], mesh.tetrahedra.size());
+        EXPECT_NEAR(r["volume"].get<double>(), report.volume, 1e-9 * report.volume);
+    }
+    EXPECT_EQ(j["m.vtu"]["data:region"].get<Counts>(), regionCounts);
+    EXPECT_EQ(j["m.node"]["data:tetgen:ref"].get<Counts>(), regionCounts);
+    EXPECT_EQ(j["m.xml"]["data:region"].get<Counts>(), regionCounts);
+    // Gmsh: physical tags over triangles and tetrahedra together, and their names.
+    const nlohmann::json& msh = j["m.msh"];
+    EXPECT_EQ(msh["triangle"], mesh.faces.size());
+    Counts physical = regionCounts;
+    for (const auto& [k, n] : markerCounts) physical[k] += n;
+    EXPECT_EQ(msh["data:gmsh:physical"].get<Counts>(), physical);
+    EXPECT_EQ(msh["names"]["cytosol"], (std::vector<int>{2, 3}));
+    EXPECT_EQ(msh["names"]["region_1"], (std::vector<int>{1, 3}));
+    for (const auto& [k, n] : markerCounts) EXPECT_EQ(msh["names"]["surface_" + k], (std::vector<int>{std::stoi(k), 2}));
+}
+
+TEST(TetmeshFiles, PolyForTheTetgenProgram)
+{
+    TetrahedralizeOptions o;
+    o.surfaces.push_back(surface(sphereMesh({0, 0, 0}, 1000, 2), "inner"));
+    o.boundSubdivisions = 2;
+    const TetgenPlc plc = buildTetgenPlc(o);
+    ScratchDir dir;
+    writeTetgenPoly(dir.file("plc.poly"), plc);
+    const auto rows = tetgenRows(dir.file("plc.poly"));
+    ASSERT_EQ(rows[0][0], plc.points.size());
+    const std::size_t facetHeader = 1 + plc.points.size();
+    ASSERT_EQ(rows[facetHeader][0], plc.facets.size());
+    const std::size_t holeHeader = facetHeader + 1 + 2 * plc.facets.size();
+    EXPECT_EQ(rows[holeHeader][0], 0);
+    EXPECT_EQ(rows[holeHeader + 1][0], plc.regions.size());
+    EXPECT_EQ(rows[holeHeader + 2][4], plc.regions[0].id);
+}
+
+TEST(TetmeshFiles, UnknownExtensionAndAtomicity)
+{
+    TetMeshReport report;
+    const TetMesh mesh = smallMesh(&report);
+    ScratchDir dir;
+    EXPECT_THROW(writeTetMesh(dir.file("m.stl"), mesh), Error);
+    EXPECT_FALSE(fileExists(dir.file("m.stl")));
+    EXPECT_THROW(writeTetMesh(dir.file("missing/m.vtu"), mesh), Error);
+    EXPECT_EQ(tetMeshOutputPaths(dir.file("m.node")).size(), 3u);
+}
+
+} // namespace
+} // namespace myomesh

@@ -1,0 +1,131 @@
+// myomesh tetmesh SURFACE... -o MESH: a TetGen volumetric mesh of closed surfaces in a
+// bounding sphere or box, with regions, holes and face markers (the paper's Fig. 4H).
+#include "commands.h"
+
+#include "core/atomic_output.h"
+#include "core/error.h"
+#include "core/progress.h"
+#include "core/provenance.h"
+#include "mesh/mesh_file.h"
+#include "tetmesh/tet_mesh_file.h"
+#include "tetmesh/tetrahedralize.h"
+
+#include <iostream>
+#include <memory>
+#include <set>
+
+namespace myomesh::cli {
+
+namespace {
+
+struct TetmeshArgs {
+    std::vector<std::string> surfaces;
+    std::string output, polyPath;
+    double boundSphere = 2.0, boundBox = 0.0;
+    bool noBound = false;
+    int boundSubdivisions = 3;
+    double maxVolume = 0.0, minDihedral = 0.0, radiusEdge = 2.0, timeLimit = 0.0;
+    bool preserveSurface = false;
+    std::vector<int> holes;              ///< 1-based surface numbers whose inside is left empty
+    std::vector<double> regionMaxVolume; ///< one per surface, 0: none
+};
+
+void runTetmesh(const TetmeshArgs& args, const CommonFlags& flags)
+{
+    tetMeshFormatOf(args.output);
+    for (const std::string& p : tetMeshOutputPaths(args.output)) checkWritableOutput(p);
+    if (!args.polyPath.empty()) checkWritableOutput(args.polyPath);
+    if (args.boundBox > 0 && args.noBound) throw Error("--bound-box", "cannot be combined with --no-bound");
+    if (!args.regionMaxVolume.empty() && args.regionMaxVolume.size() != args.surfaces.size())
+        throw Error("--region-max-volume", "expected one value per surface (" + std::to_string(args.surfaces.size()) + ")");
+    const std::set<int> holes(args.holes.begin(), args.holes.end());
+    for (int h : holes)
+        if (h < 1 || h > static_cast<int>(args.surfaces.size()))
+            throw Error("--hole", "surface number " + std::to_string(h) + " is not between 1 and " + std::to_string(args.surfaces.size()));
+
+    TetrahedralizeOptions options;
+    for (std::size_t i = 0; i < args.surfaces.size(); ++i) {
+        TetSurface s;
+        s.mesh = readMesh(args.surfaces[i]);
+        s.name = args.surfaces[i];
+        s.interior = holes.count(static_cast<int>(i) + 1) ? SurfaceInterior::Hole : SurfaceInterior::Region;
+        if (!args.regionMaxVolume.empty()) s.maxVolume = args.regionMaxVolume[i];
+        options.surfaces.push_back(std::move(s));
+    }
+    if (args.noBound) {
+        options.bound = BoundingDomain::None;
+    } else if (args.boundBox > 0) {
+        options.bound = BoundingDomain::Box;
+        options.boundFactor = args.boundBox;
+    } else {
+        options.bound = BoundingDomain::Sphere;
+        options.boundFactor = args.boundSphere;
+    }
+    options.boundSubdivisions = args.boundSubdivisions;
+    options.maxVolume = args.maxVolume;
+    options.minDihedralDeg = args.minDihedral;
+    options.radiusEdgeRatio = args.radiusEdge;
+    options.preserveSurface = args.preserveSurface;
+    options.timeLimitSeconds = args.timeLimit;
+    options.subject = args.output;
+
+    const TetgenPlc plc = buildTetgenPlc(options);
+    const std::string switches = tetgenSwitches(options, plc);
+    TetMeshWriteOptions write;
+    write.provenance = processProvenance();
+    write.provenance.parameters["tetgen_switches"] = switches;
+    if (!args.polyPath.empty()) writeTetgenPoly(args.polyPath, plc, write.provenance);
+
+    double seconds = 0;
+    const TetMesh mesh = runTetgen(plc, switches, options.timeLimitSeconds, options.subject, ChildFault::None, &seconds);
+    if (mesh.tetrahedra.empty()) throw Error(args.output, "TetGen produced no tetrahedra");
+    TetMeshReport report = computeTetMeshReport(mesh);
+    report.seconds = seconds;
+    writeTetMesh(args.output, mesh, write);
+
+    nlohmann::json j = tetMeshReportJson(report);
+    j["output"] = args.output;
+    j["outputs"] = tetMeshOutputPaths(args.output);
+    j["switches"] = switches;
+    j["tetrahedra_per_second"] = seconds > 0 ? static_cast<double>(report.tetrahedra) / seconds : 0.0;
+    if (!args.polyPath.empty()) j["poly"] = args.polyPath;
+    if (flags.json) printJson(j);
+    else if (!isQuiet()) {
+        std::cerr << "wrote " << args.output << ": " << report.tetrahedra << " tetrahedra, " << report.points
+                  << " points, dihedral angles " << report.minDihedralDeg << " to " << report.maxDihedralDeg << " deg, "
+                  << seconds << " s (TetGen -" << switches << ")\n";
+        for (const TetRegionReport& r : report.regions)
+            std::cerr << "  region " << r.id << ": " << r.tetrahedra << " tetrahedra, " << r.volume << " nm^3\n";
+    }
+}
+
+} // namespace
+
+Command addTetmeshCommand(CLI::App& app, CommonFlags& flags)
+{
+    auto a = std::make_shared<TetmeshArgs>();
+    CLI::App* sub = app.add_subcommand("tetmesh", "TetGen volumetric mesh of closed surfaces with regions, holes and face markers");
+    sub->add_option("SURFACE", a->surfaces, "Closed surfaces (.off .obj .ply .stl .vtk); surface i gets region and face marker i+1, the bound 1")
+        ->required()->expected(1, -1);
+    sub->add_option("-o,--output", a->output, "Tetrahedral mesh: .vtu .msh .node (TetGen set) .xml (DOLFIN) .mcsf/.m (FETK) .mdl (MCell surfaces)")
+        ->required();
+    auto* sphere = sub->add_option("--bound-sphere", a->boundSphere, "Bounding sphere radius as a multiple of the surfaces' half-diagonal")
+                       ->capture_default_str();
+    auto* box = sub->add_option("--bound-box", a->boundBox, "Bounding box: the surfaces' bounding box scaled by this factor");
+    box->excludes(sphere);
+    sub->add_flag("--no-bound", a->noBound, "No bounding domain: mesh only inside the surfaces")->excludes(sphere);
+    sub->add_option("--bound-subdivisions", a->boundSubdivisions, "Icosphere level of the bounding sphere")->capture_default_str();
+    sub->add_option("--max-volume", a->maxVolume, "Largest tetrahedron volume (nm^3), everywhere");
+    sub->add_option("--region-max-volume", a->regionMaxVolume, "Largest tetrahedron volume (nm^3) inside each surface, one value per surface (0: none)")
+        ->delimiter(',');
+    sub->add_option("--min-dihedral", a->minDihedral, "Lower bound on dihedral angles (degrees)");
+    sub->add_option("--radius-edge", a->radiusEdge, "Upper bound on radius-edge ratio (0: no quality refinement)")->capture_default_str();
+    sub->add_flag("--preserve-surface", a->preserveSurface, "No Steiner points on the input surfaces (TetGen -Y)");
+    sub->add_option("--hole", a->holes, "Leave the inside of these surfaces (1-based numbers) empty")->delimiter(',');
+    sub->add_option("--time-limit", a->timeLimit, "Stop TetGen after this many seconds (0: no limit)");
+    sub->add_option("--write-poly", a->polyPath, "Also write the piecewise linear complex as a TetGen .poly file");
+    addCommonFlags(*sub, flags);
+    return {sub, [a, &flags] { runTetmesh(*a, flags); }};
+}
+
+} // namespace myomesh::cli
