@@ -50,5 +50,49 @@ add_library(myomesh_skeleton STATIC
 target_link_libraries(myomesh_skeleton PUBLIC myomesh_io)
 
 add_library(myomesh_model STATIC
-  model/isovalue.cc)
-target_link_libraries(myomesh_model PUBLIC myomesh_core)
+  model/isovalue.cc
+  model/pqr.cc
+  model/pack.cc
+  model/rasterize_density.cc)
+target_link_libraries(myomesh_model PUBLIC myomesh_skeleton myomesh_io)
+
+# Surface meshes: the indexed triangle mesh, its files and its quality report.
+add_library(myomesh_mesh STATIC
+  mesh/triangle_mesh.cc
+  mesh/shape_meshes.cc
+  mesh/mesh_file.cc
+  mesh/triangle_intersection.cc
+  mesh/mesh_quality.cc)
+target_include_directories(myomesh_mesh PUBLIC ${TETGEN_INCLUDE_DIR})
+target_link_libraries(myomesh_mesh PUBLIC myomesh_core OpenMeshCore ${TETGEN_LIBRARY})
+
+# Isosurfaces of density grids and the repairs that make them closed and oriented.
+add_library(myomesh_surface STATIC
+  mesh/mesh_topology.cc
+  mesh/extract_surface.cc)
+target_link_libraries(myomesh_surface PUBLIC myomesh_mesh)
+
+# Feature-preserving quality improvement (GAMer-style smoothing, flips, coarsening, refinement).
+add_library(myomesh_improve STATIC
+  mesh/improve_mesh.cc)
+target_link_libraries(myomesh_improve PUBLIC myomesh_mesh)
+
+# Tetrahedral meshes: TetGen in a child process, tetrahedral mesh files.
+add_library(myomesh_tetmesh STATIC
+  tetmesh/tetrahedralize.cc
+  tetmesh/tet_mesh_file.cc)
+target_link_libraries(myomesh_tetmesh PUBLIC myomesh_mesh)
+target_compile_definitions(myomesh_tetmesh PRIVATE TETLIBRARY)
+
+# Report figures: slices with the segmentation overlaid (PNG), renderings of surfaces (SVG).
+add_library(myomesh_figures STATIC
+  pipeline/figures.cc)
+target_link_libraries(myomesh_figures PUBLIC myomesh_mesh myomesh_core PRIVATE PNG::PNG)
+
+# End-to-end pipelines: configuration, presets, the run folder's manifest and report.
+add_library(myomesh_pipeline STATIC
+  pipeline/pipeline_config.cc
+  pipeline/run_pipeline.cc
+  pipeline/write_report.cc
+  pipeline/report_figures.cc)
+target_link_libraries(myomesh_pipeline PUBLIC myomesh_figures myomesh_io myomesh_mesh myomesh_core)

@@ -7,10 +7,26 @@ include(GoogleTest)
 foreach(src ${test_sources})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src} test_support.cc)
-  target_link_libraries(${name} PRIVATE myomesh_model myomesh_skeleton myomesh_segment myomesh_preprocess myomesh_phantom myomesh_io GTest::gtest GTest::gtest_main)
+  # Mesh tests link only the mesh libraries, so they build without the volume stages.
+  if(name MATCHES "^test_(mesh_|improve_mesh)")
+    set(libs myomesh_improve myomesh_mesh)
+  elseif(name MATCHES "^test_figures")
+    set(libs myomesh_figures myomesh_io myomesh_mesh)
+  elseif(name MATCHES "^test_model_mesh")
+    set(libs myomesh_surface myomesh_mesh myomesh_model)
+  elseif(name MATCHES "^test_tetmesh")
+    set(libs myomesh_tetmesh myomesh_mesh)
+  else()
+    set(libs myomesh_tetmesh myomesh_improve myomesh_surface myomesh_mesh myomesh_model myomesh_skeleton
+        myomesh_segment myomesh_preprocess myomesh_phantom myomesh_io)
+  endif()
+  target_link_libraries(${name} PRIVATE ${libs} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     MYOMESH_SHARED_DATA="${MYOMESH_SHARED_DATA}"
     MYOMESH_BINARY="$<TARGET_FILE:myomesh>")
-  add_dependencies(${name} myomesh)
+  # Only the CLI tests need the program, so library tests build without it.
+  if(name MATCHES "^test_cli")
+    add_dependencies(${name} myomesh)
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()

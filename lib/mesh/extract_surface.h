@@ -22,7 +22,7 @@ namespace myomesh {
 struct SurfaceOptions {
     std::optional<double> isovalue; ///< default: the grid's "isovalue" metadata (written by rasterizeDensity)
     double adaptivity = 0.0;        ///< volumeToMesh adaptivity in [0, 1]: 0 keeps every cell, higher merges flat regions
-    double minComponentFraction = 1e-3; ///< remove components smaller than this fraction of the largest's volume
+    double minComponentFraction = 1e-2; ///< remove components smaller than this fraction of the largest's volume
     bool removeVoids = true;            ///< drop components of negative enclosed volume
     /// When set (nm^3, e.g. the segmented voxel volume), the isovalue is refined by the secant
     /// method, starting from the given one, until the mesh encloses this volume within

@@ -1,6 +1,8 @@
 // myomesh convert IN OUT: any supported volume format to any other.
 #include "commands.h"
 
+#include "mesh/mesh_file.h"
+
 #include "core/atomic_output.h"
 #include "core/error.h"
 #include "core/progress.h"
@@ -21,6 +23,17 @@ struct ConvertArgs {
 
 void runConvert(const ConvertArgs& args, const CommonFlags& flags)
 {
+    if (isMeshPath(args.input) && !isVolumePath(args.input)) {
+        if (!isMeshPath(args.output)) throw Error(args.output, "a surface mesh converts to .off .obj .ply .stl .vtk or .mdl");
+        checkWritableOutput(args.output);
+        const TriangleMesh mesh = readMesh(args.input);
+        MeshWriteOptions o;
+        o.provenance = processProvenance();
+        writeMesh(args.output, mesh, o);
+        if (flags.json) printJson({{"output", args.output}, {"vertices", mesh.vertexCount()}, {"triangles", mesh.triangleCount()}});
+        else if (!isQuiet()) std::cerr << "wrote " << args.output << "\n";
+        return;
+    }
     volumeFormatOf(args.output); // unknown output extension: fail before reading
     checkWritableOutput(args.output);
     WriteOptions w;

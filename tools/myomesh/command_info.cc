@@ -1,6 +1,8 @@
 // myomesh info FILE: header and statistics of a volume.
 #include "commands.h"
 
+#include "mesh/mesh_file.h"
+
 #include "core/error.h"
 #include "core/volume_statistics.h"
 
@@ -27,10 +29,18 @@ nlohmann::json metadataJson(const openvdb::GridBase& grid)
 
 void runInfo(const InfoArgs& args, const CommonFlags& flags)
 {
-    if (!isVolumePath(args.path)) {
-        const std::string ext = std::filesystem::path(args.path).extension().string();
-        if (ext == ".off" || ext == ".obj" || ext == ".ply" || ext == ".stl" || ext == ".vtk")
-            throw Error(args.path, "mesh files are read by the meshing stage, which this build does not have yet");
+    if (!isVolumePath(args.path) && isMeshPath(args.path)) {
+        nlohmann::json j = meshInfoJson(args.path);
+        j["kind"] = "mesh";
+        if (flags.json) {
+            printJson(j);
+            return;
+        }
+        std::printf("%s\n", args.path.c_str());
+        for (const char* key : {"vertices", "triangles", "min_angle_deg", "max_angle_deg", "angles_below_15", "angles_above_150",
+                                "boundary_edges", "nonmanifold_edges", "self_intersections", "components", "genus", "area", "volume"})
+            std::printf("  %-18s %s\n", key, j[key].dump().c_str());
+        return;
     }
     VolumePtr grid = readVolume(args.path, args.input.toReadOptions());
     const VolumeStatistics stats = computeVolumeStatistics(*grid);

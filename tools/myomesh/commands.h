@@ -13,5 +13,18 @@ std::vector<Command> addPreprocessCommands(CLI::App& app, CommonFlags& flags);
 Command addSkeletonCommand(CLI::App& app, CommonFlags& flags);
 /// seeds, segment
 std::vector<Command> addSegmentCommands(CLI::App& app, CommonFlags& flags);
+/// pack, density
+std::vector<Command> addModelCommands(CLI::App& app, CommonFlags& flags);
+/// surface, improve, quality
+std::vector<Command> addMeshCommands(CLI::App& app, CommonFlags& flags);
+Command addTetmeshCommand(CLI::App& app, CommonFlags& flags);
+/// run: the whole pipeline from a configuration or a preset
+Command addRunCommand(CLI::App& app, CommonFlags& flags);
+
+/// Every subcommand but run (main.cc); run also uses it to check its stages' arguments.
+std::vector<Command> addAllCommands(CLI::App& app, CommonFlags& flags);
+
+/// `info` of a surface mesh: the quality fields, also under "quality".
+nlohmann::json meshInfoJson(const std::string& path);
 
 } // namespace myomesh::cli

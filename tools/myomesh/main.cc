@@ -15,6 +15,27 @@
 #include <iostream>
 #include <memory>
 
+namespace myomesh::cli {
+
+std::vector<Command> addAllCommands(CLI::App& app, CommonFlags& flags)
+{
+    std::vector<Command> commands = {
+        addInfoCommand(app, flags),
+        addConvertCommand(app, flags),
+        addPhantomCommand(app, flags),
+        addIsovalueCommand(app, flags),
+        addSkeletonCommand(app, flags),
+    };
+    for (auto& c : addPreprocessCommands(app, flags)) commands.push_back(c);
+    for (auto& c : addSegmentCommands(app, flags)) commands.push_back(c);
+    for (auto& c : addModelCommands(app, flags)) commands.push_back(c);
+    for (auto& c : addMeshCommands(app, flags)) commands.push_back(c);
+    commands.push_back(addTetmeshCommand(app, flags));
+    return commands;
+}
+
+} // namespace myomesh::cli
+
 int main(int argc, char** argv)
 {
     using namespace myomesh;
@@ -26,15 +47,8 @@ int main(int argc, char** argv)
     app.fallthrough(false);
 
     cli::CommonFlags flags;
-    std::vector<cli::Command> commands = {
-        cli::addInfoCommand(app, flags),
-        cli::addConvertCommand(app, flags),
-        cli::addPhantomCommand(app, flags),
-        cli::addIsovalueCommand(app, flags),
-        cli::addSkeletonCommand(app, flags),
-    };
-    for (auto& c : cli::addPreprocessCommands(app, flags)) commands.push_back(c);
-    for (auto& c : cli::addSegmentCommands(app, flags)) commands.push_back(c);
+    std::vector<cli::Command> commands = cli::addAllCommands(app, flags);
+    commands.push_back(cli::addRunCommand(app, flags));
 
     try {
         app.parse(argc, argv);

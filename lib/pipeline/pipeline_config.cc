@@ -1,0 +1,237 @@
+#include "pipeline/pipeline_config.h"
+
+#include "core/error.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+namespace myomesh {
+
+using nlohmann::json;
+
+const std::vector<std::string>& pipelineCommands()
+{
+    static const std::vector<std::string> commands = {"enhance", "bilateral", "diffuse", "preprocess", "seeds", "segment",
+                                                      "skeleton", "pack",     "density", "surface",    "improve", "quality",
+                                                      "tetmesh",  "convert"};
+    return commands;
+}
+
+namespace {
+
+std::string optionValue(const json& value, const std::string& key)
+{
+    if (value.is_string()) return value.get<std::string>();
+    if (value.is_number_integer()) return std::to_string(value.get<long long>());
+    if (value.is_number()) {
+        std::ostringstream s;
+        s.precision(17);
+        s << value.get<double>();
+        return s.str();
+    }
+    if (value.is_array()) {
+        std::string joined;
+        for (std::size_t i = 0; i < value.size(); ++i) {
+            if (value[i].is_array() || value[i].is_object() || value[i].is_boolean() || value[i].is_null())
+                throw Error(key + "[" + std::to_string(i) + "]", "expected a number or a string");
+            joined += (i ? "," : "") + optionValue(value[i], key);
+        }
+        return joined;
+    }
+    throw Error(key, "expected a number, a string, a boolean or a list");
+}
+
+bool isRunFile(const std::string& s) { return !s.empty() && s != "$input" && s[0] != '/'; }
+
+} // namespace
+
+PipelineConfig parsePipelineConfig(const json& config, const std::string& subject)
+{
+    if (!config.is_object()) throw Error(subject, "the configuration must be a JSON object");
+    for (const auto& [key, value] : config.items())
+        if (key != "input" && key != "stages" && key != "preset" && key != "description")
+            throw Error(subject, "unknown key '" + key + "' (expected input, stages, preset, description)");
+    PipelineConfig p;
+    if (config.contains("input")) {
+        if (!config["input"].is_string()) throw Error(subject + ": input", "expected a file name");
+        p.input = config["input"].get<std::string>();
+    }
+    if (config.contains("preset")) p.preset = config["preset"].is_string() ? config["preset"].get<std::string>() : "";
+    if (!config.contains("stages")) throw Error(subject + ": stages", "missing: list the stages to run");
+    const json& stages = config["stages"];
+    if (!stages.is_array() || stages.empty()) throw Error(subject + ": stages", "expected a non-empty list");
+    std::set<std::string> names, produced;
+    for (std::size_t i = 0; i < stages.size(); ++i) {
+        const std::string where = subject + ": stages[" + std::to_string(i) + "]";
+        const json& s = stages[i];
+        if (!s.is_object()) throw Error(where, "expected an object");
+        for (const auto& [key, value] : s.items())
+            if (key != "name" && key != "command" && key != "inputs" && key != "output" && key != "options")
+                throw Error(where + "." + key, "unknown key (expected name, command, inputs, output, options)");
+        StageSpec stage;
+        if (!s.contains("command") || !s["command"].is_string()) throw Error(where + ".command", "missing: the myomesh subcommand to run");
+        stage.command = s["command"].get<std::string>();
+        const auto& known = pipelineCommands();
+        if (std::find(known.begin(), known.end(), stage.command) == known.end())
+            throw Error(where + ".command", "unknown stage '" + stage.command + "'");
+        stage.name = s.contains("name") ? (s["name"].is_string() ? s["name"].get<std::string>() : "") : stage.command;
+        if (stage.name.empty()) throw Error(where + ".name", "expected a non-empty string");
+        if (!names.insert(stage.name).second) throw Error(where + ".name", "'" + stage.name + "' is used by an earlier stage");
+        if (s.contains("inputs")) {
+            const json& in = s["inputs"];
+            if (!in.is_array()) throw Error(where + ".inputs", "expected a list of files");
+            for (std::size_t k = 0; k < in.size(); ++k) {
+                if (!in[k].is_string()) throw Error(where + ".inputs[" + std::to_string(k) + "]", "expected a file name");
+                stage.inputs.push_back(in[k].get<std::string>());
+            }
+        }
+        if (stage.inputs.empty() && stage.command != "phantom") throw Error(where + ".inputs", "missing: the stage's input files");
+        if (s.contains("output")) {
+            if (!s["output"].is_string() || s["output"].get<std::string>().empty()) throw Error(where + ".output", "expected a file name");
+            stage.output = s["output"].get<std::string>();
+            if (stage.output.find('/') != std::string::npos) throw Error(where + ".output", "must be a file name in the run folder");
+        } else if (stage.command != "quality") {
+            throw Error(where + ".output", "missing: the file the stage writes");
+        }
+        if (s.contains("options")) {
+            if (!s["options"].is_object()) throw Error(where + ".options", "expected an object of option: value");
+            stage.options = s["options"];
+            for (const auto& [key, value] : stage.options.items()) {
+                if (!value.is_boolean()) optionValue(value, where + ".options." + key);
+                if (key.empty() || key[0] == '-') throw Error(where + ".options." + key, "write option names without dashes");
+            }
+        }
+        for (const std::string& f : stageInputFiles(stage))
+            if (!produced.count(f))
+                throw Error(where + ".inputs", "'" + f + "' is made by no earlier stage (use \"$input\" for the pipeline's input)");
+        for (const std::string& f : stage.inputs)
+            if (f == "$input" && p.input.empty()) throw Error(subject + ": input", "missing: the stages read \"$input\"");
+        if (!stage.output.empty()) produced.insert(stage.output);
+        p.stages.push_back(std::move(stage));
+    }
+    return p;
+}
+
+PipelineConfig readPipelineConfig(const std::string& path)
+{
+    std::ifstream in(path);
+    if (!in) throw Error(path, "cannot open: " + systemErrorMessage(errno));
+    json j;
+    try {
+        in >> j;
+    } catch (const json::exception& e) {
+        throw Error(path, std::string("not valid JSON: ") + e.what());
+    }
+    return parsePipelineConfig(j, path);
+}
+
+namespace {
+
+StageSpec stage(std::string name, std::string command, std::vector<std::string> inputs, std::string output, json options = json::object())
+{
+    return {std::move(name), std::move(command), std::move(inputs), std::move(output), std::move(options)};
+}
+
+} // namespace
+
+PipelineConfig presetPipeline(const std::string& preset, const std::string& input)
+{
+    PipelineConfig p;
+    p.input = input;
+    p.preset = preset;
+    if (preset == "em-dyad") {
+        p.stages = {
+            stage("preprocess", "preprocess", {"$input"}, "preprocessed.vdb"),
+            stage("segment", "segment", {"preprocessed.vdb"}, "labels.vdb", {{"preset", "em-dyad"}}),
+            stage("ttubule_pack", "pack", {"labels.vdb"}, "ttubule.pqr", {{"mode", "boundary"}, {"label", 1}, {"depth", 2}, {"radius", 1}}),
+            stage("jsr_skeleton", "skeleton", {"labels.vdb"}, "jsr_skeleton.vdb", {{"mode", "surface"}, {"label", 2}}),
+            stage("jsr_pack", "pack", {"jsr_skeleton.vdb"}, "jsr.pqr",
+                  {{"mode", "skeleton"}, {"shape", "sheet"}, {"mask", "@labels.vdb"}, {"label", 2}}),
+            stage("ttubule_density", "density", {"ttubule.pqr"}, "ttubule_density.vdb", {{"fit-to", "@labels.vdb"}, {"label", 1}}),
+            stage("jsr_density", "density", {"jsr.pqr"}, "jsr_density.vdb", {{"fit-to", "@labels.vdb"}, {"label", 2}}),
+            stage("ttubule_surface", "surface", {"ttubule_density.vdb"}, "ttubule_surface.off", {{"name", "ttubule"}}),
+            stage("jsr_surface", "surface", {"jsr_density.vdb"}, "jsr_surface.off", {{"name", "jsr"}}),
+            stage("ttubule_improve", "improve", {"ttubule_surface.off"}, "ttubule.off", {{"name", "ttubule"}, {"min-iterations", 3}}),
+            stage("jsr_improve", "improve", {"jsr_surface.off"}, "jsr.off", {{"name", "jsr"}, {"min-iterations", 3}}),
+            stage("ttubule_mdl", "convert", {"ttubule.off"}, "ttubule.mdl"),
+            stage("jsr_mdl", "convert", {"jsr.off"}, "jsr.mdl"),
+            stage("tetmesh", "tetmesh", {"ttubule.off", "jsr.off"}, "dyad.vtu", {{"bound-sphere", 2.0}}),
+        };
+    } else if (preset == "lm-network") {
+        p.stages = {
+            stage("preprocess", "preprocess", {"$input"}, "preprocessed.vdb"),
+            stage("segment", "segment", {"preprocessed.vdb"}, "labels.vdb", {{"auto-seeds", true}}),
+            stage("skeleton", "skeleton", {"labels.vdb"}, "skeleton.vdb",
+                  {{"mode", "curve"}, {"label", 2}, {"graph", "@graph.json"}, {"branches", "@branches.csv"}, {"histograms", "@network_"}}),
+            stage("pack", "pack", {"skeleton.vdb"}, "network.pqr", {{"mode", "skeleton"}, {"shape", "line"}, {"offset", 125.0}, {"spacing", 30.0}}),
+            stage("density", "density", {"network.pqr"}, "network_density.vdb"),
+            stage("surface", "surface", {"network_density.vdb"}, "network_surface.off", {{"name", "ttubule"}}),
+            stage("improve", "improve", {"network_surface.off"}, "network.off", {{"name", "ttubule"}, {"min-iterations", 3}}),
+            stage("mdl", "convert", {"network.off"}, "network.mdl"),
+            stage("tetmesh", "tetmesh", {"network.off"}, "network.vtu", {{"bound-sphere", 1.5}}),
+        };
+    } else {
+        throw Error("--preset", "unknown preset '" + preset + "' (em-dyad or lm-network)");
+    }
+    return p;
+}
+
+json pipelineConfigJson(const PipelineConfig& config)
+{
+    json j;
+    j["input"] = config.input;
+    if (!config.preset.empty()) j["preset"] = config.preset;
+    j["stages"] = json::array();
+    for (const StageSpec& s : config.stages) {
+        json st{{"name", s.name}, {"command", s.command}, {"inputs", s.inputs}, {"options", s.options}};
+        if (!s.output.empty()) st["output"] = s.output;
+        j["stages"].push_back(st);
+    }
+    return j;
+}
+
+std::vector<std::string> stageArguments(const StageSpec& stage, const PipelineConfig& config, const std::string& runDir)
+{
+    auto resolve = [&](const std::string& f) {
+        if (f == "$input") return config.input;
+        return isRunFile(f) ? runDir + "/" + f : f;
+    };
+    std::vector<std::string> args;
+    for (const std::string& f : stage.inputs) args.push_back(resolve(f));
+    if (!stage.output.empty()) {
+        if (stage.command != "convert") args.push_back("-o"); // convert IN OUT
+        args.push_back(runDir + "/" + stage.output);
+    }
+    for (const auto& [key, value] : stage.options.items()) {
+        if (value.is_boolean()) {
+            if (value.get<bool>()) args.push_back("--" + key);
+            continue;
+        }
+        std::string v = optionValue(value, key);
+        if (v.size() > 1 && v[0] == '@') v = runDir + "/" + v.substr(1);
+        args.push_back("--" + key);
+        args.push_back(v);
+    }
+    return args;
+}
+
+std::vector<std::string> stageInputFiles(const StageSpec& stage)
+{
+    std::vector<std::string> files;
+    for (const std::string& f : stage.inputs)
+        if (isRunFile(f)) files.push_back(f);
+    for (const auto& [key, value] : stage.options.items())
+        if (value.is_string()) {
+            const std::string v = value.get<std::string>();
+            // "@file" options that a stage writes (graph, branches, histograms) are outputs, not inputs.
+            if (v.size() > 1 && v[0] == '@' && key != "graph" && key != "branches" && key != "histograms" && key != "swc" &&
+                key != "histogram" && key != "arrival")
+                files.push_back(v.substr(1));
+        }
+    return files;
+}
+
+} // namespace myomesh

@@ -1,0 +1,60 @@
+#pragma once
+/// \file pipeline_config.h
+/// A pipeline: the input file and a list of stages, each one `myomesh` subcommand with its
+/// inputs, output and options. Stages read and write files in the run's folder, so any
+/// stage can be rerun from the files the earlier ones left there.
+///
+/// The configuration is JSON (docs/pipeline.md):
+///   { "input": "image.mrc",
+///     "stages": [ { "name": "segment", "command": "segment",
+///                   "inputs": ["preprocessed.vdb"], "output": "labels.vdb",
+///                   "options": { "preset": "em-dyad" } }, ... ] }
+/// `inputs` are positional arguments ("$input" is the pipeline's input file; other relative
+/// paths are files in the run folder); `options` become `--key value` (true: a bare flag,
+/// false: left out, a list: one comma-separated value); option values that name files made
+/// by an earlier stage are written as "@file".
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <vector>
+
+namespace myomesh {
+
+struct StageSpec {
+    std::string name;                ///< unique within the pipeline
+    std::string command;             ///< the myomesh subcommand
+    std::vector<std::string> inputs; ///< positional inputs as written in the configuration
+    std::string output;              ///< -o (a file in the run folder), may be empty
+    nlohmann::json options = nlohmann::json::object();
+};
+
+struct PipelineConfig {
+    std::string input;               ///< the pipeline's input file (absolute or as given)
+    std::string preset;              ///< the preset it came from, if any
+    std::vector<StageSpec> stages;
+};
+
+/// The subcommands a stage may run.
+const std::vector<std::string>& pipelineCommands();
+
+/// Parses and checks a configuration; errors name the key ("stages[2].options.iterations").
+/// \p subject names the configuration file in errors.
+PipelineConfig parsePipelineConfig(const nlohmann::json& config, const std::string& subject);
+
+/// Reads a JSON configuration file.
+PipelineConfig readPipelineConfig(const std::string& path);
+
+/// The paper's two recipes: "em-dyad" (sections 3.1, 4.1-4.2) and "lm-network" (3.2, 4.3).
+PipelineConfig presetPipeline(const std::string& preset, const std::string& input);
+
+/// The configuration as JSON (for the manifest and for rerunning).
+nlohmann::json pipelineConfigJson(const PipelineConfig& config);
+
+/// The command-line arguments of a stage (after the subcommand), with "$input" and run-folder
+/// files resolved against \p runDir.
+std::vector<std::string> stageArguments(const StageSpec& stage, const PipelineConfig& config, const std::string& runDir);
+
+/// The run-folder files a stage reads (its inputs and "@file" option values).
+std::vector<std::string> stageInputFiles(const StageSpec& stage);
+
+} // namespace myomesh

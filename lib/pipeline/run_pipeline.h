@@ -1,0 +1,45 @@
+#pragma once
+/// \file run_pipeline.h
+/// Runs a pipeline's stages in order in a run folder and writes `manifest.json`: the
+/// myomesh version, the configuration, the input's checksum, and per stage its command
+/// line, exit status, wall time, peak memory and the stage's own JSON result. A stage's
+/// result is kept in `<stage>.json` in the folder, so rerunning one stage (or the stages
+/// from one on) reuses the earlier stages' files and results.
+#include "pipeline/pipeline_config.h"
+
+#include <nlohmann/json.hpp>
+
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace myomesh {
+
+/// What running one stage gave.
+struct StageRun {
+    int exitCode = 0;
+    double seconds = 0.0;
+    double peakMemoryMiB = 0.0;
+    nlohmann::json result;    ///< the stage's --json output (null when it failed)
+    std::string errorMessage; ///< its last error line when it failed
+};
+
+/// Runs `myomesh <command> <arguments...>`; \p logPath receives the stage's stderr.
+using StageRunner = std::function<StageRun(const StageSpec& stage, const std::vector<std::string>& arguments,
+                                           const std::string& logPath)>;
+
+struct RunPipelineOptions {
+    std::string runDir;
+    std::vector<std::string> onlyStages; ///< run just these (the others' results are read from the folder)
+    std::string fromStage;               ///< run this stage and the ones after it
+    bool quiet = false;
+};
+
+/// Runs the stages; throws Error naming the stage when one fails (its log is named too).
+/// Returns the manifest (also written to runDir/manifest.json).
+nlohmann::json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options, const StageRunner& runner);
+
+/// FNV-1a 64-bit checksum of a file, as 16 hex digits.
+std::string fileChecksum(const std::string& path);
+
+} // namespace myomesh

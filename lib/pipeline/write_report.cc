@@ -1,0 +1,241 @@
+#include "pipeline/write_report.h"
+
+#include "core/atomic_output.h"
+#include "core/error.h"
+#include "pipeline/report_figures.h"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace myomesh {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+/// The surface name a stage gives its mesh (its --name option), else the stage name.
+std::string surfaceName(const json& stage, const json& config)
+{
+    for (const json& s : config["stages"])
+        if (s["name"] == stage["name"] && s["options"].contains("name")) return s["options"]["name"].get<std::string>();
+    return stage["name"].get<std::string>();
+}
+
+json stageOptions(const json& stage, const json& config)
+{
+    for (const json& s : config["stages"])
+        if (s["name"] == stage["name"]) return s["options"];
+    return json::object();
+}
+
+json readTruth(const std::string& input)
+{
+    if (input.empty()) return nullptr;
+    const fs::path truth = fs::path(input).parent_path() / "truth.json";
+    std::ifstream f(truth);
+    if (!f) return nullptr;
+    try {
+        json j;
+        f >> j;
+        return j;
+    } catch (const json::exception&) {
+        return nullptr;
+    }
+}
+
+double percentDifference(double value, double reference) { return reference != 0.0 ? 100.0 * (value / reference - 1.0) : 0.0; }
+
+std::string fmt(double v, int digits = 4)
+{
+    char text[64];
+    std::snprintf(text, sizeof text, "%.*g", digits, v);
+    return text;
+}
+
+} // namespace
+
+json pipelineKeyNumbers(const json& manifest, const std::string& runDir)
+{
+    (void)runDir;
+    const json& config = manifest["configuration"];
+    json k = json::object();
+    json truth = readTruth(manifest.value("input", std::string()));
+    json voxel = json::object(), surface = json::object(), tets = nullptr, network = nullptr;
+    json thickness = json::object();
+    for (const json& stage : manifest["stages"]) {
+        if (!stage.contains("result") || stage["result"].is_null()) continue;
+        const json& r = stage["result"];
+        const std::string command = stage["command"];
+        if (command == "segment" && r.contains("classes"))
+            for (const json& c : r["classes"]) voxel[c["name"].get<std::string>()] = c["volume_nm3"];
+        if ((command == "surface" || command == "improve")) {
+            const json q = command == "improve" ? r["after"] : r;
+            const std::string name = surfaceName(stage, config);
+            json entry{{"volume_nm3", q["volume"]}, {"area_nm2", q["area"]}, {"stage", stage["name"]},
+                       {"min_angle_deg", q["min_angle_deg"]}, {"max_angle_deg", q["max_angle_deg"]},
+                       {"triangles", q["triangles"]}, {"genus", q["genus"]}};
+            surface[name] = entry; // improve comes after surface, so the improved mesh wins
+            if (name.find("jsr") != std::string::npos && q["area"].get<double>() > 0.0)
+                thickness["mesh_2V_over_A_nm"] = 2.0 * q["volume"].get<double>() / q["area"].get<double>();
+        }
+        if (command == "pack" && r.value("shape", "") == "sheet" && r.contains("offset_nm"))
+            thickness["skeleton_2x_local_radius_nm"] = 2.0 * r["offset_nm"].get<double>();
+        if (command == "tetmesh") tets = r;
+        if (command == "skeleton" && r.contains("total_length_nm")) network = r;
+    }
+    k["voxel_volumes_nm3"] = voxel;
+    k["surfaces"] = surface;
+    if (!tets.is_null()) {
+        k["tetrahedral"] = {{"tetrahedra", tets.value("tetrahedra", 0)}, {"min_dihedral_deg", tets.value("min_dihedral_deg", 0.0)},
+                            {"max_dihedral_deg", tets.value("max_dihedral_deg", 0.0)}, {"regions", tets.value("regions", json::array())}};
+    }
+    if (!thickness.empty()) k["jsr_thickness_nm"] = thickness;
+    if (!network.is_null()) {
+        k["network"] = {{"total_length_nm", network["total_length_nm"]},
+                        {"branches", network.value("branches", 0)},
+                        {"mean_branch_length_nm", network.value("mean_branch_length_nm", 0.0)},
+                        {"median_branch_length_nm", network.value("median_branch_length_nm", 0.0)},
+                        {"orientation_fractions_percent", network.value("orientation_fractions_percent", json::object())}};
+    }
+    // Against the phantom's truth.
+    if (!truth.is_null()) {
+        json t = json::object();
+        if (truth.contains("classes"))
+            for (const json& c : truth["classes"]) {
+                const std::string name = c["name"];
+                json row{{"truth_volume_nm3", c["volume_nm3"]}};
+                if (voxel.contains(name)) {
+                    row["voxel_volume_nm3"] = voxel[name];
+                    row["voxel_vs_truth_percent"] = percentDifference(voxel[name].get<double>(), c["volume_nm3"].get<double>());
+                }
+                if (surface.contains(name)) {
+                    row["mesh_volume_nm3"] = surface[name]["volume_nm3"];
+                    row["mesh_vs_truth_percent"] = percentDifference(surface[name]["volume_nm3"].get<double>(), c["volume_nm3"].get<double>());
+                    if (voxel.contains(name))
+                        row["mesh_vs_voxel_percent"] = percentDifference(surface[name]["volume_nm3"].get<double>(), voxel[name].get<double>());
+                }
+                if (row.size() > 1) t[name] = row;
+            }
+        if (truth.contains("jsr_thickness_nm") && !thickness.empty()) {
+            t["jsr_thickness_nm"] = {{"truth", truth["jsr_thickness_nm"]}, {"estimates", thickness}};
+        }
+        if (truth.contains("total_length_nm") && !network.is_null()) {
+            t["total_length_nm"] = {{"truth", truth["total_length_nm"]}, {"measured", network["total_length_nm"]},
+                                    {"difference_percent", percentDifference(network["total_length_nm"].get<double>(),
+                                                                             truth["total_length_nm"].get<double>())}};
+        }
+        k["against_truth"] = t;
+    }
+    return k;
+}
+
+std::string writePipelineReport(const json& manifest, const std::string& runDir)
+{
+    const json k = manifest.contains("key_numbers") ? manifest["key_numbers"] : pipelineKeyNumbers(manifest, runDir);
+    std::ostringstream md;
+    const json& config = manifest["configuration"];
+    md << "# myomesh run report\n\n";
+    md << "- myomesh " << manifest.value("myomesh_version", std::string()) << "; `" << manifest.value("command", std::string()) << "`\n";
+    if (config.contains("preset")) md << "- preset: **" << config["preset"].get<std::string>() << "**\n";
+    if (manifest.contains("input"))
+        md << "- input: `" << manifest["input"].get<std::string>() << "` (FNV-1a 64 checksum " << manifest.value("input_checksum_fnv1a64", "")
+           << ")\n";
+    md << "- started " << manifest.value("started", "") << ", " << fmt(manifest.value("seconds", 0.0), 3) << " s in all\n\n";
+
+    const std::vector<ReportFigure> figures = writeReportFigures(manifest, runDir);
+    for (const ReportFigure& f : figures) md << "![" << f.caption << "](" << f.file << ")\n\n*" << f.caption << "*\n\n";
+
+    if (k.contains("against_truth") && !k["against_truth"].empty()) {
+        md << "## Against the phantom's truth\n\n";
+        const json& t = k["against_truth"];
+        bool header = false;
+        for (const auto& [name, row] : t.items()) {
+            if (!row.contains("truth_volume_nm3")) continue;
+            if (!header) {
+                md << "| class | truth (nm³) | voxels (nm³) | voxels vs truth | mesh (nm³) | mesh vs truth | mesh vs voxels |\n|---|---|---|---|---|---|---|\n";
+                header = true;
+            }
+            auto cell = [&](const char* key, bool percent) {
+                if (!row.contains(key)) return std::string("–");
+                const double v = row[key].get<double>();
+                return percent ? (v >= 0 ? "+" : "") + fmt(v, 3) + " %" : fmt(v, 6);
+            };
+            md << "| " << name << " | " << cell("truth_volume_nm3", false) << " | " << cell("voxel_volume_nm3", false) << " | "
+               << cell("voxel_vs_truth_percent", true) << " | " << cell("mesh_volume_nm3", false) << " | "
+               << cell("mesh_vs_truth_percent", true) << " | " << cell("mesh_vs_voxel_percent", true) << " |\n";
+        }
+        if (header) md << "\n";
+        if (t.contains("jsr_thickness_nm")) {
+            md << "jSR thickness (section 4.2): truth " << fmt(t["jsr_thickness_nm"]["truth"].get<double>()) << " nm";
+            for (const auto& [name, v] : t["jsr_thickness_nm"]["estimates"].items()) md << "; " << name << " " << fmt(v.get<double>()) << " nm";
+            md << "\n\n";
+        }
+        if (t.contains("total_length_nm"))
+            md << "Total network length (section 4.3): truth " << fmt(t["total_length_nm"]["truth"].get<double>(), 6) << " nm, measured "
+               << fmt(t["total_length_nm"]["measured"].get<double>(), 6) << " nm (" << fmt(t["total_length_nm"]["difference_percent"].get<double>(), 3)
+               << " %)\n\n";
+    }
+    if (!k["voxel_volumes_nm3"].empty() || !k["surfaces"].empty()) {
+        md << "## Volumes (section 4.1)\n\n| object | voxel volume (nm³) | surface volume (nm³) | surface area (nm²) | triangles | angles (deg) | genus |\n|---|---|---|---|---|---|---|\n";
+        json names = json::object();
+        for (const auto& [n, v] : k["voxel_volumes_nm3"].items()) names[n] = true;
+        for (const auto& [n, v] : k["surfaces"].items()) names[n] = true;
+        for (const auto& [n, unused] : names.items()) {
+            md << "| " << n << " | " << (k["voxel_volumes_nm3"].contains(n) ? fmt(k["voxel_volumes_nm3"][n].get<double>(), 6) : "–") << " | ";
+            if (k["surfaces"].contains(n)) {
+                const json& s = k["surfaces"][n];
+                md << fmt(s["volume_nm3"].get<double>(), 6) << " | " << fmt(s["area_nm2"].get<double>(), 6) << " | " << s["triangles"] << " | "
+                   << fmt(s["min_angle_deg"].get<double>(), 3) << " to " << fmt(s["max_angle_deg"].get<double>(), 3) << " | " << s["genus"] << " |\n";
+            } else {
+                md << "– | – | – | – | – |\n";
+            }
+        }
+        md << "\n";
+    }
+    if (k.contains("tetrahedral")) {
+        const json& t = k["tetrahedral"];
+        md << "## Tetrahedral mesh\n\n" << t["tetrahedra"] << " tetrahedra; dihedral angles " << fmt(t["min_dihedral_deg"].get<double>(), 3)
+           << " to " << fmt(t["max_dihedral_deg"].get<double>(), 3) << " degrees.\n\n| region | tetrahedra | volume (nm³) |\n|---|---|---|\n";
+        for (const json& r : t["regions"]) md << "| " << r.value("id", 0) << " | " << r.value("tetrahedra", 0) << " | " << fmt(r.value("volume", 0.0), 6) << " |\n";
+        md << "\n";
+    }
+    if (k.contains("jsr_thickness_nm")) {
+        md << "## jSR thickness (section 4.2)\n\n";
+        for (const auto& [name, v] : k["jsr_thickness_nm"].items()) md << "- " << name << ": " << fmt(v.get<double>()) << " nm\n";
+        md << "\n";
+    }
+    if (k.contains("network")) {
+        const json& n = k["network"];
+        md << "## Network (section 4.3)\n\n- total length " << fmt(n["total_length_nm"].get<double>(), 6) << " nm in " << n["branches"]
+           << " branches\n- branch length: mean " << fmt(n["mean_branch_length_nm"].get<double>()) << " nm, median "
+           << fmt(n["median_branch_length_nm"].get<double>()) << " nm\n";
+        for (const auto& [bin, v] : n["orientation_fractions_percent"].items())
+            md << "- orientation " << bin << " degrees to the long axis: " << fmt(v.get<double>(), 3) << " % of the length\n";
+        md << "\n";
+    }
+    md << "## Stages\n\n| stage | command | seconds | peak memory (MiB) | output |\n|---|---|---|---|---|\n";
+    for (const json& s : manifest["stages"])
+        md << "| " << s["name"].get<std::string>() << " | " << s["command"].get<std::string>() << " | " << fmt(s.value("seconds", 0.0), 3) << " | "
+           << fmt(s.value("peak_memory_mib", 0.0), 4) << " | " << s.value("output", std::string()) << " |\n";
+    md << "\nEvery stage's command line, result and log are in `manifest.json`, `<stage>.json` and `<stage>.log`; "
+          "rerun one with `myomesh run ... --stage NAME`.\n";
+    // Histograms the stages wrote.
+    for (const char* file : {"network_orientation.svg", "network_length.svg"})
+        if (fs::exists(fs::path(runDir) / file)) md << "\n![" << file << "](" << file << ")\n";
+
+    const std::string path = runDir + "/report.md";
+    AtomicOutput out(path);
+    {
+        std::ofstream f(out.temporaryPath());
+        f << md.str();
+        if (!f) throw Error(path, "cannot write");
+    }
+    out.commit();
+    return path;
+}
+
+} // namespace myomesh

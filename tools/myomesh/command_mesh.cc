@@ -1,0 +1,235 @@
+// myomesh surface, improve and quality: isosurfaces, their quality improvement and the
+// quality report (paper sections 2.4 and 4.1-4.2).
+#include "commands.h"
+
+#include "core/atomic_output.h"
+#include "core/error.h"
+#include "core/progress.h"
+#include "mesh/extract_surface.h"
+#include "mesh/improve_mesh.h"
+#include "mesh/mesh_file.h"
+#include "mesh/mesh_quality.h"
+
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+namespace myomesh::cli {
+
+namespace {
+
+double secondsSince(std::chrono::steady_clock::time_point t)
+{
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+void checkMeshOutput(const std::string& path)
+{
+    if (!isMeshPath(path)) throw Error(path, "not a surface mesh extension (.off .obj .ply .stl .vtk .mdl)");
+    checkWritableOutput(path);
+}
+
+MeshWriteOptions meshWriteOptions(const std::string& surfaceName)
+{
+    MeshWriteOptions o;
+    o.provenance = processProvenance();
+    if (!surfaceName.empty()) o.surfaceName = surfaceName;
+    return o;
+}
+
+void printQualityText(const MeshQuality& q, const char* label)
+{
+    std::fprintf(stderr,
+                 "%s%zu vertices, %zu triangles; angles %.2f to %.2f deg (%zu below 15, %zu above 150); "
+                 "%zu boundary, %zu non-manifold edges; %zu self-intersections; %zu components, genus %ld; "
+                 "area %.6g nm^2, volume %.6g nm^3\n",
+                 label, q.vertices, q.triangles, q.minAngleDeg, q.maxAngleDeg, q.anglesBelow15, q.anglesAbove150,
+                 q.boundaryEdges, q.nonmanifoldEdges, q.selfIntersections, q.components, q.genus, q.area, q.volume);
+}
+
+struct SurfaceArgs {
+    std::string input, output, name;
+    std::optional<double> iso, targetVolume;
+    double adaptivity = 0.0, minComponentFraction = 1e-2;
+    bool keepVoids = false, noFit = false;
+};
+
+void runSurface(const SurfaceArgs& a, const CommonFlags& flags)
+{
+    checkMeshOutput(a.output);
+    const auto start = std::chrono::steady_clock::now();
+    ReadOptions read;
+    read.valueType = VolumeValueType::Float;
+    const VolumePtr volume = readVolume(a.input, read);
+    const auto density = openvdb::gridPtrCast<openvdb::FloatGrid>(volume);
+    if (!density) throw Error(a.input, "not a float density grid");
+    SurfaceOptions o;
+    o.isovalue = a.iso;
+    o.adaptivity = a.adaptivity;
+    o.minComponentFraction = a.minComponentFraction;
+    o.removeVoids = !a.keepVoids;
+    o.subject = a.input;
+    o.targetVolume = a.targetVolume;
+    if (!o.targetVolume && !a.iso && !a.noFit)
+        if (auto meta = density->getMetadata<openvdb::DoubleMetadata>("target_volume_nm3")) o.targetVolume = meta->value();
+    SurfaceReport report;
+    const TriangleMesh mesh = extractSurface(*density, o, &report);
+    writeMesh(a.output, mesh, meshWriteOptions(a.name));
+    const MeshQuality q = computeMeshQuality(mesh);
+    nlohmann::json j = qualityJson(q);
+    j["output"] = a.output;
+    j["isovalue"] = report.isovalue;
+    j["initial_isovalue"] = report.initialIsovalue;
+    j["meshings"] = report.meshings;
+    j["removed_components"] = report.removedComponents;
+    j["removed_voids"] = report.removedVoids;
+    j["removed_volume"] = report.removedVolume;
+    j["seconds"] = secondsSince(start);
+    if (flags.json) printJson(j);
+    else if (!isQuiet()) {
+        std::cerr << "wrote " << a.output << " (isovalue " << report.isovalue << "; removed " << report.removedComponents
+                  << " small components and " << report.removedVoids << " voids)\n";
+        printQualityText(q, "");
+    }
+}
+
+struct ImproveArgs {
+    std::string input, output, name;
+    ImproveOptions options;
+    double coarsenEdge = -1.0, refineEdge = 0.0;
+    std::vector<double> region;
+};
+
+void runImprove(ImproveArgs a, const CommonFlags& flags)
+{
+    checkMeshOutput(a.output);
+    const auto start = std::chrono::steady_clock::now();
+    TriangleMesh mesh = readMesh(a.input);
+    const MeshQuality before = computeMeshQuality(mesh);
+    a.options.subject = a.input;
+    if (a.coarsenEdge >= 0.0) {
+        a.options.coarsen = true;
+        a.options.coarsenEdgeLength = a.coarsenEdge;
+    }
+    if (a.refineEdge > 0.0) {
+        a.options.refine = true;
+        a.options.refineEdgeLength = a.refineEdge;
+    }
+    if (!a.region.empty()) {
+        if (a.region.size() != 6) throw Error("--refine-region", "expected XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX in nm");
+        a.options.refineInRegion = true;
+        a.options.regionMin = Vec3(a.region[0], a.region[1], a.region[2]);
+        a.options.regionMax = Vec3(a.region[3], a.region[4], a.region[5]);
+    }
+    const ImproveReport report = improveMesh(mesh, a.options);
+    writeMesh(a.output, mesh, meshWriteOptions(a.name));
+    const MeshQuality after = computeMeshQuality(mesh);
+    nlohmann::json j;
+    j["output"] = a.output;
+    j["before"] = qualityJson(before);
+    j["after"] = qualityJson(after);
+    j["quality"] = j["after"];
+    j["iterations"] = report.iterations;
+    j["flips"] = report.flips;
+    j["collapses"] = report.collapses;
+    j["vertices_removed"] = report.verticesRemoved;
+    j["edges_split"] = report.edgesSplit;
+    j["target_met"] = report.targetMet;
+    j["volume_change"] = before.volume != 0.0 ? after.volume / before.volume - 1.0 : 0.0;
+    j["vertices_per_second"] = report.seconds > 0.0 ? double(before.vertices) * report.iterations / report.seconds : 0.0;
+    j["seconds"] = secondsSince(start);
+    if (flags.json) printJson(j);
+    else if (!isQuiet()) {
+        printQualityText(before, "before: ");
+        printQualityText(after, "after:  ");
+        std::cerr << "wrote " << a.output << (report.targetMet ? "" : " (the angle target was not met)") << "\n";
+    }
+}
+
+struct QualityArgs {
+    std::string input, histogramPrefix;
+    bool skipIntersections = false;
+};
+
+void runQuality(const QualityArgs& a, const CommonFlags& flags)
+{
+    if (!a.histogramPrefix.empty()) {
+        checkWritableOutput(a.histogramPrefix + "angles.csv");
+    }
+    const TriangleMesh mesh = readMesh(a.input);
+    MeshQualityOptions o;
+    o.selfIntersections = !a.skipIntersections;
+    const MeshQuality q = computeMeshQuality(mesh, o);
+    if (!a.histogramPrefix.empty()) {
+        writeAngleHistogramCsv(a.histogramPrefix + "angles.csv", q, processProvenance());
+        writeAngleHistogramSvg(a.histogramPrefix + "angles.svg", q, "Triangle angles of " + a.input);
+    }
+    if (flags.json) {
+        nlohmann::json j;
+        j["input"] = a.input;
+        j["quality"] = qualityJson(q);
+        printJson(j);
+    } else {
+        printQualityText(q, "");
+    }
+}
+
+} // namespace
+
+nlohmann::json meshInfoJson(const std::string& path)
+{
+    const MeshQuality q = computeMeshQuality(readMesh(path));
+    nlohmann::json j = qualityJson(q);
+    j["quality"] = qualityJson(q);
+    j["file"] = path;
+    return j;
+}
+
+std::vector<Command> addMeshCommands(CLI::App& app, CommonFlags& flags)
+{
+    auto s = std::make_shared<SurfaceArgs>();
+    CLI::App* surface = app.add_subcommand("surface", "Isosurface of a density as a closed, oriented triangle mesh");
+    surface->add_option("DENSITY", s->input, "Density volume (from `myomesh density`, or any float volume with --iso)")->required();
+    surface->add_option("-o,--output", s->output, "Mesh (.off .obj .ply .stl .vtk .mdl)")->required();
+    surface->add_option("--iso", s->iso, "Isovalue (default: the one the density records)");
+    surface->add_option("--adaptivity", s->adaptivity, "Mesh adaptivity in [0, 1] (0: uniform)")->capture_default_str();
+    surface->add_option("--min-component", s->minComponentFraction, "Remove components below this fraction of the largest's volume")
+        ->capture_default_str();
+    surface->add_flag("--keep-voids", s->keepVoids, "Keep interior voids (components of negative volume)");
+    surface->add_option("--target-volume", s->targetVolume, "Refine the isovalue until the mesh encloses this volume (nm^3)");
+    surface->add_flag("--no-fit", s->noFit, "Ignore the target volume the density records (from density --fit-to)");
+    surface->add_option("--name", s->name, "Surface name (MDL object, VTK title)");
+    addCommonFlags(*surface, flags);
+
+    auto i = std::make_shared<ImproveArgs>();
+    CLI::App* improve = app.add_subcommand("improve", "Feature-preserving quality improvement of a closed surface mesh");
+    improve->add_option("MESH", i->input, "Closed, oriented, manifold surface mesh")->required();
+    improve->add_option("-o,--output", i->output, "Improved mesh")->required();
+    improve->add_option("--iterations", i->options.maxIterations, "Iteration cap")->capture_default_str();
+    improve->add_option("--min-iterations", i->options.minIterations, "Iterations run even when the target is met")->capture_default_str();
+    improve->add_option("--min-angle", i->options.targetMinAngleDeg, "Target minimum angle (deg)")->capture_default_str();
+    improve->add_option("--max-angle", i->options.targetMaxAngleDeg, "Target maximum angle (deg)")->capture_default_str();
+    improve->add_option("--feature-angle", i->options.featureAngleDeg, "Ridges (dihedral beyond this, deg) are kept")->capture_default_str();
+    improve->add_option("--coarsen", i->coarsenEdge, "Coarsen flat dense regions up to this edge length in nm (0: twice the mean edge)")
+        ->expected(0, 1)->default_str("0");
+    improve->add_option("--coarsen-flatness", i->options.coarsenFlatnessDeg, "Coarsening: flatness threshold (deg)")->capture_default_str();
+    improve->add_option("--refine", i->refineEdge, "Split edges longer than this (nm)");
+    improve->add_option("--refine-region", i->region, "Refine only in this box: XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX (nm)")->delimiter(',');
+    improve->add_flag("!--no-volume", i->options.preserveVolume, "Do not restore the enclosed volume");
+    improve->add_option("--name", i->name, "Surface name (MDL object, VTK title)");
+    addCommonFlags(*improve, flags);
+
+    auto q = std::make_shared<QualityArgs>();
+    CLI::App* quality = app.add_subcommand("quality", "Quality report of a surface mesh");
+    quality->add_option("MESH", q->input, "Surface mesh")->required();
+    quality->add_option("--histogram", q->histogramPrefix, "Write the angle histogram as PREFIXangles.csv and PREFIXangles.svg");
+    quality->add_flag("--no-self-intersections", q->skipIntersections, "Skip the self-intersection test");
+    addCommonFlags(*quality, flags);
+
+    return {{surface, [s, &flags] { runSurface(*s, flags); }},
+            {improve, [i, &flags] { runImprove(*i, flags); }},
+            {quality, [q, &flags] { runQuality(*q, flags); }}};
+}
+
+} // namespace myomesh::cli

@@ -1,0 +1,171 @@
+// myomesh run: the whole method as one command, from a configuration file or one of the
+// paper's two recipes (docs/pipeline.md). Each stage runs as a child `myomesh` process,
+// so a crash in one stage is a clear error and its time and peak memory are its own.
+#include "commands.h"
+
+#include "core/error.h"
+#include "core/progress.h"
+#include "pipeline/pipeline_config.h"
+#include "pipeline/run_pipeline.h"
+#include "pipeline/write_report.h"
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fcntl.h>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+namespace myomesh::cli {
+
+namespace {
+
+struct RunArgs {
+    std::string source, output, preset;
+    std::vector<std::string> stages;
+    std::string from;
+};
+
+/// Parses a stage's arguments with the real subcommand parsers, so a bad option, a wrong
+/// type or a missing value fails before any stage runs.
+void checkStageArguments(const StageSpec& stage, const std::vector<std::string>& args)
+{
+    CLI::App app;
+    CommonFlags flags;
+    const std::vector<Command> commands = addAllCommands(app, flags);
+    std::vector<std::string> argv = {"myomesh", stage.command};
+    argv.insert(argv.end(), args.begin(), args.end());
+    std::vector<const char*> cargv;
+    for (const std::string& a : argv) cargv.push_back(a.c_str());
+    try {
+        app.parse(int(cargv.size()), cargv.data());
+    } catch (const CLI::ParseError& e) {
+        throw Error("stage " + stage.name + " (" + stage.command + ")", e.what());
+    }
+}
+
+std::string lastErrorLine(const std::string& logPath)
+{
+    std::ifstream f(logPath);
+    std::string line, last;
+    while (std::getline(f, line))
+        if (line.rfind("myomesh: error: ", 0) == 0) last = line.substr(16);
+    return last;
+}
+
+StageRun runChild(const std::vector<std::string>& argv, const std::string& logPath, const std::string& stdoutPath)
+{
+    StageRun run;
+    const auto start = std::chrono::steady_clock::now();
+    const pid_t pid = fork();
+    if (pid < 0) throw Error("run", std::string("cannot start a stage: ") + std::strerror(errno));
+    if (pid == 0) {
+        const int log = open(logPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        const int out = open(stdoutPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        if (log < 0 || out < 0) _exit(127);
+        dup2(out, 1);
+        dup2(log, 2);
+        std::vector<char*> cargv;
+        for (const std::string& a : argv) cargv.push_back(const_cast<char*>(a.c_str()));
+        cargv.push_back(nullptr);
+        execv("/proc/self/exe", cargv.data());
+        _exit(127);
+    }
+    int status = 0;
+    struct rusage usage {};
+    if (wait4(pid, &status, 0, &usage) < 0) throw Error("run", std::string("lost a stage: ") + std::strerror(errno));
+    run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    run.peakMemoryMiB = double(usage.ru_maxrss) / 1024.0;
+    if (WIFSIGNALED(status)) {
+        run.exitCode = 128 + WTERMSIG(status);
+        run.errorMessage = std::string("crashed (") + strsignal(WTERMSIG(status)) + ")";
+    } else {
+        run.exitCode = WEXITSTATUS(status);
+        if (run.exitCode != 0) run.errorMessage = lastErrorLine(logPath);
+    }
+    std::ifstream f(stdoutPath);
+    std::stringstream text;
+    text << f.rdbuf();
+    try {
+        if (run.exitCode == 0) run.result = nlohmann::json::parse(text.str());
+    } catch (const nlohmann::json::exception&) {
+        run.result = nullptr;
+    }
+    std::filesystem::remove(stdoutPath);
+    return run;
+}
+
+void runRun(const RunArgs& a, const CommonFlags& flags)
+{
+    namespace fs = std::filesystem;
+    PipelineConfig config;
+    if (!a.preset.empty()) {
+        config = presetPipeline(a.preset, fs::absolute(a.source).lexically_normal().string());
+    } else {
+        config = readPipelineConfig(a.source);
+        // A relative input is relative to the configuration file.
+        if (!config.input.empty() && fs::path(config.input).is_relative())
+            config.input = (fs::absolute(a.source).parent_path() / config.input).lexically_normal().string();
+    }
+    const std::string dir = fs::absolute(a.output).lexically_normal().string();
+    for (const StageSpec& stage : config.stages) checkStageArguments(stage, stageArguments(stage, config, dir));
+
+    RunPipelineOptions options;
+    options.runDir = dir;
+    options.onlyStages = a.stages;
+    options.fromStage = a.from;
+    options.quiet = isQuiet();
+    const auto runner = [&](const StageSpec& stage, const std::vector<std::string>& args, const std::string& logPath) {
+        std::vector<std::string> argv = {"myomesh", stage.command};
+        argv.insert(argv.end(), args.begin(), args.end());
+        argv.push_back("--json");
+        if (flags.threads > 0) {
+            argv.push_back("--threads");
+            argv.push_back(std::to_string(flags.threads));
+        }
+        return runChild(argv, logPath, logPath + ".stdout");
+    };
+    nlohmann::json manifest = runPipeline(config, options, runner);
+    manifest["key_numbers"] = pipelineKeyNumbers(manifest, dir);
+    {
+        std::ofstream f(dir + "/manifest.json.tmp");
+        f << manifest.dump(2) << "\n";
+        if (!f) throw Error(dir + "/manifest.json", "cannot write");
+    }
+    fs::rename(dir + "/manifest.json.tmp", dir + "/manifest.json");
+    const std::string report = writePipelineReport(manifest, dir);
+    if (flags.json) {
+        nlohmann::json j = manifest["key_numbers"];
+        j["report"] = report;
+        j["manifest"] = dir + "/manifest.json";
+        j["seconds"] = manifest["seconds"];
+        printJson(j);
+    } else if (!isQuiet()) {
+        std::cerr << "report: " << report << "\n";
+    }
+    if (!flags.json) std::cout << report << "\n";
+}
+
+} // namespace
+
+Command addRunCommand(CLI::App& app, CommonFlags& flags)
+{
+    auto a = std::make_shared<RunArgs>();
+    CLI::App* sub = app.add_subcommand("run", "The whole pipeline: a configuration file, or --preset em-dyad|lm-network INPUT");
+    sub->add_option("CONFIG_OR_INPUT", a->source, "Configuration (.json), or with --preset the input volume")->required();
+    sub->add_option("-o,--output", a->output, "Run folder: every intermediate, the meshes, manifest.json, report.md")->required();
+    sub->add_option("--preset", a->preset, "em-dyad (sections 3.1, 4.1-4.2) or lm-network (3.2, 4.3)")
+        ->check(CLI::IsMember({"em-dyad", "lm-network"}));
+    sub->add_option("--stage", a->stages, "Rerun only these stages from the files in the run folder")->delimiter(',');
+    sub->add_option("--from", a->from, "Rerun from this stage on");
+    addCommonFlags(*sub, flags);
+    return {sub, [a, &flags] { runRun(*a, flags); }};
+}
+
+} // namespace myomesh::cli
