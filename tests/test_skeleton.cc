@@ -603,7 +603,8 @@ TEST(SkeletonOutputs, WritersProduceReadableFilesWithProvenance)
     }
     EXPECT_EQ(rows, int(g.branches.size()));
     const std::string svg = readText(dir.file("lengths.svg"));
-    EXPECT_NE(svg.find("<!-- myomesh"), std::string::npos);
+    EXPECT_NE(svg.find("<metadata>myomesh"), std::string::npos);
+    EXPECT_EQ(svg.find("<!--"), std::string::npos); // a command line's "--" would break a comment
     EXPECT_NE(svg.find("median"), std::string::npos);
     EXPECT_NE(svg.find("branch length (nm)"), std::string::npos);
     EXPECT_NE(readText(dir.file("orientation.svg")).find("angle to the long axis (degrees)"), std::string::npos);

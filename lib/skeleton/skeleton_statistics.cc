@@ -91,9 +91,11 @@ std::string barChartSvg(const std::string& title, const std::string& xLabel, con
     auto X = [&](double x) { return left + (x - x0) / (x1 - x0) * plotW; };
     auto Y = [&](double y) { return top + plotH - y / yTop * plotH; };
     std::ostringstream s;
-    s << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<!-- " << xmlEscape(provenanceLine()) << " -->\n";
+    s << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
     s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width << "\" height=\"" << height << "\" viewBox=\"0 0 "
       << width << ' ' << height << "\" font-family=\"sans-serif\" font-size=\"13\">\n";
+    // Provenance as metadata: a command line's "--option" is not allowed inside an XML comment.
+    s << "<metadata>" << xmlEscape(provenanceLine()) << "</metadata>\n";
     s << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
     s << "<text x=\"" << width / 2 << "\" y=\"28\" text-anchor=\"middle\" font-size=\"16\">" << xmlEscape(title) << "</text>\n";
     // Grid lines and y ticks.
