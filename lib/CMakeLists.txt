@@ -69,7 +69,8 @@ target_link_libraries(myomesh_mesh PUBLIC myomesh_core OpenMeshCore ${TETGEN_LIB
 # Isosurfaces of density grids and the repairs that make them closed and oriented.
 add_library(myomesh_surface STATIC
   mesh/mesh_topology.cc
-  mesh/extract_surface.cc)
+  mesh/extract_surface.cc
+  mesh/voxelize_mesh.cc)
 target_link_libraries(myomesh_surface PUBLIC myomesh_mesh)
 
 # Feature-preserving quality improvement (GAMer-style smoothing, flips, coarsening, refinement).

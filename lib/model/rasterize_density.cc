@@ -74,7 +74,7 @@ openvdb::FloatGrid::Ptr rasterizeDensity(const PseudoMolecule& molecule, const D
     const double B = params.blobbyness;
     if (!(B < 0.0) || !std::isfinite(B)) throw Error("--blobbyness", "must be < 0");
     if (!(options.tolerance > 0.0 && options.tolerance < 1.0)) throw Error("--tolerance", "must be in (0, 1)");
-    const double voxel = options.voxelSizeNm > 0.0 ? options.voxelSizeNm : 0.5 * minRadius;
+    const double voxel = options.voxelSizeNm > 0.0 ? options.voxelSizeNm : minRadius;
     if (!std::isfinite(voxel) || voxel <= 0.0) throw Error("--voxel-size", "must be > 0");
     const double cutoffRadii = options.cutoffRadii > 0.0 ? options.cutoffRadii : blobCutoffRadii(params, options.tolerance);
 

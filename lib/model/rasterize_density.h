@@ -21,7 +21,7 @@ namespace myomesh {
 
 struct DensityOptions {
     double blobbyness = -0.5;   ///< B (< 0); the molecule's recorded value is used when it has one
-    double voxelSizeNm = 0.0;   ///< 0: half the smallest sphere radius
+    double voxelSizeNm = 0.0;   ///< 0: the smallest sphere radius (one source voxel at the default radius)
     double tolerance = 1e-3;    ///< relative field error allowed at the isosurface
     double cutoffRadii = 0.0;   ///< blob cutoff in sphere radii; 0: from the tolerance
 };

@@ -88,7 +88,7 @@ PipelineConfig parsePipelineConfig(const json& config, const std::string& subjec
                 stage.inputs.push_back(in[k].get<std::string>());
             }
         }
-        if (stage.inputs.empty() && stage.command != "phantom") throw Error(where + ".inputs", "missing: the stage's input files");
+        if (stage.inputs.empty()) throw Error(where + ".inputs", "missing: the stage's input files");
         if (s.contains("output")) {
             if (!s["output"].is_string() || s["output"].get<std::string>().empty()) throw Error(where + ".output", "expected a file name");
             stage.output = s["output"].get<std::string>();
@@ -156,21 +156,23 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
             stage("jsr_surface", "surface", {"jsr_density.vdb"}, "jsr_surface.off", {{"name", "jsr"}}),
             stage("ttubule_improve", "improve", {"ttubule_surface.off"}, "ttubule.off", {{"name", "ttubule"}, {"min-iterations", 3}}),
             stage("jsr_improve", "improve", {"jsr_surface.off"}, "jsr.off", {{"name", "jsr"}, {"min-iterations", 3}}),
-            stage("ttubule_mdl", "convert", {"ttubule.off"}, "ttubule.mdl"),
-            stage("jsr_mdl", "convert", {"jsr.off"}, "jsr.mdl"),
-            stage("tetmesh", "tetmesh", {"ttubule.off", "jsr.off"}, "dyad.vtu", {{"bound-sphere", 2.0}}),
+            stage("ttubule_mdl", "convert", {"ttubule.off"}, "ttubule.mdl", {{"name", "ttubule"}}),
+            stage("jsr_mdl", "convert", {"jsr.off"}, "jsr.mdl", {{"name", "jsr"}}),
+            // Fig. 4H: cytosol between the bounding sphere and the membranes, the T-tubule lumen left empty.
+            stage("tetmesh", "tetmesh", {"ttubule.off", "jsr.off"}, "dyad.vtu", {{"bound-sphere", 2.0}, {"hole", 1}}),
         };
     } else if (preset == "lm-network") {
         p.stages = {
             stage("preprocess", "preprocess", {"$input"}, "preprocessed.vdb"),
-            stage("segment", "segment", {"preprocessed.vdb"}, "labels.vdb", {{"auto-seeds", true}}),
+            stage("segment", "segment", {"preprocessed.vdb"}, "labels.vdb", {{"auto-seeds", true}, {"classes", "background,ttubule"}}),
             stage("skeleton", "skeleton", {"labels.vdb"}, "skeleton.vdb",
                   {{"mode", "curve"}, {"label", 2}, {"graph", "@graph.json"}, {"branches", "@branches.csv"}, {"histograms", "@network_"}}),
             stage("pack", "pack", {"skeleton.vdb"}, "network.pqr", {{"mode", "skeleton"}, {"shape", "line"}, {"offset", 125.0}, {"spacing", 30.0}}),
-            stage("density", "density", {"network.pqr"}, "network_density.vdb"),
+            // 40 nm voxels: a 250 nm tube is 6 voxels across (at 59 nm its volume is 2-3 % short).
+            stage("density", "density", {"network.pqr"}, "network_density.vdb", {{"voxel-size", 40.0}}),
             stage("surface", "surface", {"network_density.vdb"}, "network_surface.off", {{"name", "ttubule"}}),
             stage("improve", "improve", {"network_surface.off"}, "network.off", {{"name", "ttubule"}, {"min-iterations", 3}}),
-            stage("mdl", "convert", {"network.off"}, "network.mdl"),
+            stage("mdl", "convert", {"network.off"}, "network.mdl", {{"name", "ttubule"}}),
             stage("tetmesh", "tetmesh", {"network.off"}, "network.vtu", {{"bound-sphere", 1.5}}),
         };
     } else {

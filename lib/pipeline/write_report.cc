@@ -82,7 +82,9 @@ json pipelineKeyNumbers(const json& manifest, const std::string& runDir)
             if (name.find("jsr") != std::string::npos && q["area"].get<double>() > 0.0)
                 thickness["mesh_2V_over_A_nm"] = 2.0 * q["volume"].get<double>() / q["area"].get<double>();
         }
-        if (command == "pack" && r.value("shape", "") == "sheet" && r.contains("offset_nm"))
+        // The jSR's half thickness: a sheet packed on a surface skeleton (not a boundary layer).
+        if (command == "pack" && r.value("shape", "") == "sheet" && stageOptions(stage, config).value("mode", "") == "skeleton" &&
+            r.contains("offset_nm"))
             thickness["skeleton_2x_local_radius_nm"] = 2.0 * r["offset_nm"].get<double>();
         if (command == "tetmesh") tets = r;
         if (command == "skeleton" && r.contains("total_length_nm")) network = r;

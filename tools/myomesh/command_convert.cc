@@ -18,7 +18,7 @@ namespace {
 struct ConvertArgs {
     std::string input, output;
     VolumeInputFlags in;
-    std::string dtype, gridClass, gridName;
+    std::string dtype, gridClass, gridName, meshName;
 };
 
 void runConvert(const ConvertArgs& args, const CommonFlags& flags)
@@ -29,6 +29,7 @@ void runConvert(const ConvertArgs& args, const CommonFlags& flags)
         const TriangleMesh mesh = readMesh(args.input);
         MeshWriteOptions o;
         o.provenance = processProvenance();
+        if (!args.meshName.empty()) o.surfaceName = args.meshName;
         writeMesh(args.output, mesh, o);
         if (flags.json) printJson({{"output", args.output}, {"vertices", mesh.vertexCount()}, {"triangles", mesh.triangleCount()}});
         else if (!isQuiet()) std::cerr << "wrote " << args.output << "\n";
@@ -64,9 +65,11 @@ void runConvert(const ConvertArgs& args, const CommonFlags& flags)
 Command addConvertCommand(CLI::App& app, CommonFlags& flags)
 {
     auto args = std::make_shared<ConvertArgs>();
-    CLI::App* sub = app.add_subcommand("convert", "Convert a volume between formats (chosen by extension)");
-    sub->add_option("IN", args->input, "Input volume")->required();
-    sub->add_option("OUT", args->output, "Output volume (.vdb .mrc .map .rec .tif .tiff .raw)")->required();
+    CLI::App* sub = app.add_subcommand("convert", "Convert a volume or a surface mesh between formats (chosen by extension)");
+    sub->add_option("IN", args->input, "Input volume or surface mesh")->required();
+    sub->add_option("OUT", args->output, "Output volume (.vdb .mrc .map .rec .tif .tiff .raw) or mesh (.off .obj .ply .stl .vtk .mdl)")
+        ->required();
+    sub->add_option("--name", args->meshName, "Meshes: the surface name (MDL object, VTK title)");
     addVolumeInputFlags(*sub, args->in);
     sub->add_option("--dtype", args->dtype, "Output sample type for MRC/TIFF/raw (default: from the grid)");
     sub->add_option("--grid-class", args->gridClass, "VDB output grid class: fog or levelset")

@@ -96,7 +96,7 @@ void runInfo(const InfoArgs& args, const CommonFlags& flags)
 Command addInfoCommand(CLI::App& app, CommonFlags& flags)
 {
     auto args = std::make_shared<InfoArgs>();
-    CLI::App* sub = app.add_subcommand("info", "Header and statistics of a volume");
+    CLI::App* sub = app.add_subcommand("info", "Header and statistics of a volume, or the quality of a surface mesh");
     sub->add_option("FILE", args->path, "Volume file (.vdb .mrc .map .rec .tif .tiff .raw)")->required();
     addVolumeInputFlags(*sub, args->input);
     addCommonFlags(*sub, flags);

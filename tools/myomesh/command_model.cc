@@ -142,7 +142,7 @@ std::vector<Command> addModelCommands(CLI::App& app, CommonFlags& flags)
     density->add_option("SPHERES", d->input, "Spheres (.pqr)")->required();
     density->add_option("-o,--output", d->output, "Density volume (.vdb: fog volume named density)")->required();
     density->add_option("--blobbyness", d->options.blobbyness, "B < 0 (when the PQR records none)")->capture_default_str();
-    density->add_option("--voxel-size", d->options.voxelSizeNm, "Voxel size in nm (default: half the sphere radius)");
+    density->add_option("--voxel-size", d->options.voxelSizeNm, "Voxel size in nm (default: the sphere radius)");
     density->add_option("--tolerance", d->options.tolerance, "Relative field error allowed at the isosurface (sets the blob cutoff)")
         ->capture_default_str();
     density->add_option("--fit-to", d->fitTo, "Mask the spheres were packed in: record the isovalue through its boundary and its volume");

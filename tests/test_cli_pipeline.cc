@@ -1,0 +1,250 @@
+// End-to-end tests of the program: the meshing subcommands chained by hand on the EM
+// phantom, `run` with both presets on both phantoms against their truth, configuration
+// errors caught before any work, and rerunning one stage from the run folder.
+#include "test_support.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <fstream>
+
+namespace {
+
+using myomesh::test::CommandResult;
+using myomesh::test::runMyomesh;
+using myomesh::test::ScratchDir;
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+json parse(const CommandResult& r)
+{
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+    try {
+        return json::parse(r.out);
+    } catch (const json::exception& e) {
+        ADD_FAILURE() << "not JSON: " << r.out << "\n" << r.err;
+        return json::object();
+    }
+}
+
+std::string q(const std::string& s) { return "'" + s + "'"; }
+
+/// One phantom per test program: made once, shared.
+const std::string& emPhantom()
+{
+    static ScratchDir dir;
+    static const std::string path = [] {
+        const CommandResult r = runMyomesh("phantom em --seed 1 --quiet --out " + q(dir.path()));
+        EXPECT_EQ(r.exitCode, 0) << r.err;
+        return dir.path();
+    }();
+    return path;
+}
+
+TEST(CliMesh, ChainFromTrueLabelsToImprovedSurface)
+{
+    ScratchDir dir;
+    const std::string labels = emPhantom() + "/labels.vdb";
+    json j = parse(runMyomesh("pack " + q(labels) + " --label 1 -o " + q(dir.file("tt.pqr")) + " --json"));
+    EXPECT_GT(j["spheres"].get<int>(), 1000);
+    EXPECT_EQ(j["shape"], "sheet");
+    j = parse(runMyomesh("density " + q(dir.file("tt.pqr")) + " -o " + q(dir.file("tt.vdb")) + " --fit-to " + q(labels) +
+                         " --label 1 --json"));
+    EXPECT_GT(j["active_voxels"].get<int>(), 0);
+    const double voxelVolume = j["target_volume_nm3"];
+    j = parse(runMyomesh("surface " + q(dir.file("tt.vdb")) + " -o " + q(dir.file("tt.off")) + " --json"));
+    EXPECT_EQ(j["boundary_edges"], 0);
+    EXPECT_EQ(j["nonmanifold_edges"], 0);
+    EXPECT_EQ(j["self_intersections"], 0);
+    const long genus = j["genus"];
+    EXPECT_NEAR(j["volume"].get<double>() / voxelVolume, 1.0, 2e-3);
+    j = parse(runMyomesh("improve " + q(dir.file("tt.off")) + " -o " + q(dir.file("tt_improved.ply")) + " --json"));
+    const json after = j["after"];
+    EXPECT_EQ(after["genus"].get<long>(), genus);
+    EXPECT_GE(after["min_angle_deg"].get<double>(), 20.0);
+    EXPECT_LE(after["max_angle_deg"].get<double>(), 140.0);
+    EXPECT_EQ(after["angles_below_15"], 0);
+    EXPECT_EQ(after["self_intersections"], 0);
+    EXPECT_EQ(after["boundary_edges"], 0);
+    EXPECT_NEAR(after["volume"].get<double>() / j["before"]["volume"].get<double>(), 1.0, 5e-3);
+    // quality and info agree, and read the written PLY back.
+    const json quality = parse(runMyomesh("quality " + q(dir.file("tt_improved.ply")) + " --json --histogram " + q(dir.file("tt_"))));
+    EXPECT_EQ(quality["quality"]["triangles"], after["triangles"]);
+    EXPECT_TRUE(fs::exists(dir.file("tt_angles.csv")));
+    EXPECT_TRUE(fs::exists(dir.file("tt_angles.svg")));
+    const json info = parse(runMyomesh("info " + q(dir.file("tt_improved.ply")) + " --json"));
+    EXPECT_EQ(info["kind"], "mesh");
+    EXPECT_EQ(info["vertices"], quality["quality"]["vertices"]);
+    // Every surface format converts; MDL holds µm.
+    for (const char* ext : {"obj", "stl", "vtk", "off", "mdl"}) {
+        const CommandResult r = runMyomesh("convert " + q(dir.file("tt_improved.ply")) + " " + q(dir.file(std::string("c.") + ext)) + " --quiet");
+        EXPECT_EQ(r.exitCode, 0) << ext << ": " << r.err;
+    }
+    std::ifstream mdl(dir.file("c.mdl"));
+    std::string text((std::istreambuf_iterator<char>(mdl)), std::istreambuf_iterator<char>());
+    EXPECT_NE(text.find("POLYGON_LIST"), std::string::npos);
+    // A tetrahedral mesh of the improved surface in a bounding sphere.
+    j = parse(runMyomesh("tetmesh " + q(dir.file("tt_improved.ply")) + " -o " + q(dir.file("tt.msh")) + " --json"));
+    EXPECT_GT(j["tetrahedra"].get<int>(), 1000);
+    ASSERT_EQ(j["regions"].size(), 2u);
+    double inside = 0.0;
+    for (const json& r : j["regions"])
+        if (r["id"] == 2) inside = r["volume"];
+    EXPECT_NEAR(inside / after["volume"].get<double>(), 1.0, 1e-6);
+}
+
+TEST(CliMesh, BadInputIsAClearError)
+{
+    ScratchDir dir;
+    // An isovalue that yields no surface.
+    const std::string labels = emPhantom() + "/labels.vdb";
+    ASSERT_EQ(runMyomesh("pack " + q(labels) + " --label 1 -o " + q(dir.file("tt.pqr")) + " --quiet").exitCode, 0);
+    ASSERT_EQ(runMyomesh("density " + q(dir.file("tt.pqr")) + " -o " + q(dir.file("tt.vdb")) + " --quiet").exitCode, 0);
+    CommandResult r = runMyomesh("surface " + q(dir.file("tt.vdb")) + " -o " + q(dir.file("s.off")) + " --iso 1e9");
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.err.find("myomesh: error: " + dir.file("tt.vdb")), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir.file("s.off")));
+    // A mesh with a hole given to improve.
+    {
+        std::ofstream f(dir.file("open.off"));
+        f << "OFF\n4 2 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n";
+    }
+    r = runMyomesh("improve " + q(dir.file("open.off")) + " -o " + q(dir.file("o.off")));
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.err.find("boundary"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir.file("o.off")));
+    // A failed run leaves an existing output alone.
+    {
+        std::ofstream f(dir.file("keep.off"));
+        f << "keep";
+    }
+    EXPECT_EQ(runMyomesh("improve " + q(dir.file("open.off")) + " -o " + q(dir.file("keep.off"))).exitCode, 1);
+    std::ifstream keep(dir.file("keep.off"));
+    std::string kept;
+    keep >> kept;
+    EXPECT_EQ(kept, "keep");
+    // An empty PQR file.
+    {
+        std::ofstream f(dir.file("empty.pqr"));
+        f << "REMARK nothing\n";
+    }
+    r = runMyomesh("density " + q(dir.file("empty.pqr")) + " -o " + q(dir.file("d.vdb")));
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.err.find("empty.pqr"), std::string::npos);
+}
+
+TEST(CliRun, EmDyadPresetOnThePhantom)
+{
+    ScratchDir dir;
+    const std::string out = dir.file("run");
+    const CommandResult r = runMyomesh("run --preset em-dyad " + q(emPhantom() + "/image.mrc") + " -o " + q(out) + " --json");
+    const json j = parse(r);
+    ASSERT_TRUE(j.contains("against_truth")) << r.out;
+    const json& tt = j["against_truth"]["ttubule"];
+    // Section 4.1: voxel, surface and tetrahedral volumes.
+    EXPECT_NEAR(tt["voxel_vs_truth_percent"].get<double>(), 0.0, 2.0);
+    EXPECT_NEAR(tt["mesh_vs_truth_percent"].get<double>(), 0.0, 2.0);
+    EXPECT_NEAR(tt["mesh_vs_voxel_percent"].get<double>(), 0.0, 0.5);
+    EXPECT_EQ(j["surfaces"]["ttubule"]["genus"], 0);
+    EXPECT_NEAR(j["against_truth"]["jsr"]["mesh_vs_voxel_percent"].get<double>(), 0.0, 0.5);
+    // Fig. 4H: the T-tubule lumen (surface 1, region 2) is a hole; the jSR lumen is meshed, and
+    // its tetrahedra fill exactly the volume its surface encloses.
+    double jsrTets = 0.0;
+    for (const json& region : j["tetrahedral"]["regions"]) {
+        EXPECT_NE(region["id"], 2);
+        if (region["id"].get<int>() > 2) jsrTets += region["volume"].get<double>();
+    }
+    EXPECT_NEAR(jsrTets / j["surfaces"]["jsr"]["volume_nm3"].get<double>(), 1.0, 1e-6);
+    // Section 4.2: two jSR thickness estimates.
+    EXPECT_TRUE(j["jsr_thickness_nm"].contains("mesh_2V_over_A_nm"));
+    EXPECT_TRUE(j["jsr_thickness_nm"].contains("skeleton_2x_local_radius_nm"));
+    // The run folder: intermediates, meshes, manifest, report and its figures.
+    for (const char* f : {"manifest.json", "report.md", "labels.vdb", "ttubule_density.vdb", "ttubule.off", "jsr.off",
+                          "ttubule.mdl", "dyad.vtu", "slice_z.png", "surfaces.svg", "segment.json"})
+        EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
+    std::ifstream m(out + "/manifest.json");
+    const json manifest = json::parse(m);
+    EXPECT_EQ(manifest["stages"].size(), 14u);
+    EXPECT_EQ(manifest["input_checksum_fnv1a64"].get<std::string>().size(), 16u);
+    for (const json& s : manifest["stages"]) {
+        EXPECT_GT(s["seconds"].get<double>(), 0.0) << s["name"];
+        EXPECT_GT(s["peak_memory_mib"].get<double>(), 0.0) << s["name"];
+    }
+
+    // Rerun one stage: it alone runs; the earlier stages' files stay as they were.
+    const auto labelsTime = fs::last_write_time(out + "/labels.vdb");
+    const auto surfaceTime = fs::last_write_time(out + "/ttubule_surface.off");
+    const CommandResult again = runMyomesh("run --preset em-dyad " + q(emPhantom() + "/image.mrc") + " -o " + q(out) +
+                                           " --stage ttubule_surface --quiet");
+    EXPECT_EQ(again.exitCode, 0) << again.err;
+    EXPECT_EQ(fs::last_write_time(out + "/labels.vdb"), labelsTime);
+    EXPECT_NE(fs::last_write_time(out + "/ttubule_surface.off"), surfaceTime);
+}
+
+TEST(CliRun, LmNetworkPresetOnThePhantom)
+{
+    ScratchDir dir;
+    ASSERT_EQ(runMyomesh("phantom lm --seed 1 --quiet --out " + q(dir.file("lm"))).exitCode, 0);
+    const json j = parse(runMyomesh("run --preset lm-network " + q(dir.file("lm/image.tif")) + " -o " + q(dir.file("run")) + " --json"));
+    ASSERT_TRUE(j.contains("against_truth"));
+    // Section 4.3: total network length within 5 %; the thickened network's volume within 2 %.
+    EXPECT_NEAR(j["against_truth"]["total_length_nm"]["difference_percent"].get<double>(), 0.0, 5.0);
+    EXPECT_NEAR(j["against_truth"]["ttubule"]["mesh_vs_truth_percent"].get<double>(), 0.0, 2.0);
+    EXPECT_GT(j["network"]["branches"].get<int>(), 10);
+    EXPECT_GT(j["tetrahedral"]["tetrahedra"].get<int>(), 1000);
+    EXPECT_TRUE(fs::exists(dir.file("run/network_orientation.svg")));
+}
+
+TEST(CliRun, BadConfigurationsNameTheKeyBeforeAnyWork)
+{
+    ScratchDir dir;
+    const std::string image = emPhantom() + "/image.mrc";
+    auto write = [&](const std::string& name, const std::string& text) {
+        std::ofstream f(dir.file(name));
+        f << text;
+        return dir.file(name);
+    };
+    struct Case {
+        const char* name;
+        std::string text;
+        const char* expected;
+    };
+    const std::string in = "\"input\": \"" + image + "\", ";
+    const std::vector<Case> cases = {
+        {"unknown_stage.json", "{" + in + "\"stages\": [{\"command\": \"frobnicate\", \"inputs\": [\"$input\"], \"output\": \"a.vdb\"}]}",
+         "stages[0].command"},
+        {"missing_output.json", "{" + in + "\"stages\": [{\"command\": \"preprocess\", \"inputs\": [\"$input\"]}]}", "stages[0].output"},
+        {"wrong_type.json",
+         "{" + in + "\"stages\": [{\"command\": \"preprocess\", \"inputs\": [\"$input\"], \"output\": \"p.vdb\", \"options\": {\"iterations\": \"many\"}}]}",
+         "iterations"},
+        {"unknown_option.json",
+         "{" + in + "\"stages\": [{\"command\": \"preprocess\", \"inputs\": [\"$input\"], \"output\": \"p.vdb\", \"options\": {\"speed\": 3}}]}",
+         "speed"},
+        {"unmade_input.json", "{" + in + "\"stages\": [{\"command\": \"segment\", \"inputs\": [\"p.vdb\"], \"output\": \"l.vdb\"}]}",
+         "stages[0].inputs"},
+        {"missing_input.json", "{\"input\": \"/nonexistent/image.mrc\", \"stages\": [{\"command\": \"preprocess\", \"inputs\": [\"$input\"], \"output\": \"p.vdb\"}]}",
+         "/nonexistent/image.mrc"},
+        {"not_json.json", "{ stages: ", "not valid JSON"},
+    };
+    for (const Case& c : cases) {
+        const std::string config = write(c.name, c.text);
+        const std::string out = dir.file(std::string("out_") + c.name);
+        const CommandResult r = runMyomesh("run " + q(config) + " -o " + q(out));
+        EXPECT_EQ(r.exitCode, 1) << c.name << ": " << r.err;
+        EXPECT_NE(r.err.find(c.expected), std::string::npos) << c.name << ": " << r.err;
+        EXPECT_FALSE(fs::exists(out + "/manifest.json")) << c.name;
+        EXPECT_FALSE(fs::exists(out + "/p.vdb")) << c.name;
+    }
+    // A good configuration with a relative input runs.
+    fs::copy_file(image, dir.file("image.mrc"));
+    const std::string good = write("good.json",
+                                   "{\"input\": \"image.mrc\", \"stages\": [{\"name\": \"smooth\", \"command\": \"bilateral\", "
+                                   "\"inputs\": [\"$input\"], \"output\": \"b.vdb\", \"options\": {\"radius\": 2}}]}");
+    const CommandResult r = runMyomesh("run " + q(good) + " -o " + q(dir.file("good")) + " --quiet");
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_TRUE(fs::exists(dir.file("good/b.vdb")));
+    EXPECT_TRUE(fs::exists(dir.file("good/report.md")));
+}
+
+} // namespace
