@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Set-up on a fresh Debian 12 machine: install what is missing, build (Release), then
-#   tools/setup.sh run   make the embedded default phantom and run the main job on it
+#   tools/setup.sh run   make the embedded default phantom and run em-dyad on it (prints the report's path)
 #   tools/setup.sh test  run the whole test suite through CTest
 # Idempotent; quiet when nothing is missing.
 set -euo pipefail
@@ -33,14 +33,12 @@ fi
 
 case "$mode" in
   run)
-    out=out/default
-    mkdir -p "$out"
+    out=out/em-dyad
     [ -f data/em-phantom/image.mrc ] || "$build/tools/myomesh" phantom em --out data/em-phantom --seed 1 --quiet
     "$build/tools/myomesh" info data/em-phantom/image.mrc
-    "$build/tools/myomesh" convert data/em-phantom/image.mrc "$out/image.vdb" --modality em --quiet
-    "$build/tools/myomesh" convert data/em-phantom/labels.vdb "$out/labels.tif" --quiet
-    echo "embedded default: data/em-phantom (truth: data/em-phantom/truth.json)"
-    echo "outputs: $out/image.vdb (fog volume 'density', nm), $out/labels.tif (Fiji-ready label stack)"
+    # The paper's em-dyad recipe on the embedded default: every intermediate, the meshes,
+    # manifest.json and report.md land in $out; the last line is the report's path.
+    "$build/tools/myomesh" run --preset em-dyad data/em-phantom/image.mrc -o "$out" --quiet
     ;;
   test)
     ctest --test-dir "$build" --output-on-failure -j "$jobs"
