@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <map>
 #include <numeric>
-#include <unordered_map>
+#include <tbb/parallel_sort.h>
 
 namespace myomesh {
 
@@ -82,14 +82,27 @@ std::size_t removeSmallComponents(TriangleMesh& mesh, double minVolume, double* 
 
 std::size_t weldIdenticalVertices(TriangleMesh& mesh)
 {
-    std::map<std::array<double, 3>, int> first;
-    std::vector<int> remap(mesh.vertices.size());
+    // Sort vertex indices by coordinates (then index, so the first of equals is the lowest).
+    const std::size_t n = mesh.vertices.size();
+    std::vector<int> order(n);
+    std::iota(order.begin(), order.end(), 0);
+    const auto& v = mesh.vertices;
+    auto less = [&](int a, int b) {
+        for (int k = 0; k < 3; ++k)
+            if (v[a][k] != v[b][k]) return v[a][k] < v[b][k];
+        return a < b;
+    };
+    tbb::parallel_sort(order.begin(), order.end(), less);
+    std::vector<int> remap(n);
     std::size_t merged = 0;
-    for (std::size_t v = 0; v < mesh.vertices.size(); ++v) {
-        const Vec3& p = mesh.vertices[v];
-        const auto [it, inserted] = first.emplace(std::array<double, 3>{p[0], p[1], p[2]}, int(v));
-        remap[v] = it->second;
-        if (!inserted) ++merged;
+    for (std::size_t k = 0; k < n; ++k) {
+        const int i = order[k];
+        if (k > 0 && v[i] == v[order[k - 1]]) {
+            remap[i] = remap[order[k - 1]];
+            ++merged;
+        } else {
+            remap[i] = i;
+        }
     }
     if (merged == 0) return 0;
     for (Triangle& t : mesh.triangles)

@@ -34,12 +34,14 @@ PseudoMolecule packBoundary(const openvdb::BoolGrid& mask, const BoundaryPacking
     const double reachNm = h + 1.5 * s;
     const Coord reach(int(std::ceil(reachNm / voxel.x())), int(std::ceil(reachNm / voxel.y())),
                       int(std::ceil(reachNm / voxel.z())));
-    openvdb::BoolTree interior(mask.tree());
+    // Erosion below ignores tiles, so work on voxels only.
+    openvdb::BoolTree voxels(mask.tree());
+    voxels.voxelizeActiveTiles();
+    openvdb::BoolTree interior(voxels);
     openvdb::tools::erodeActiveValues(interior, std::max({reach.x(), reach.y(), reach.z()}) - 1,
                                       openvdb::tools::NN_FACE_EDGE_VERTEX, openvdb::tools::IGNORE_TILES);
-    openvdb::BoolTree band(mask.tree());
+    openvdb::BoolTree band(voxels);
     band.topologyDifference(interior);
-    band.voxelizeActiveTiles();
 
     const auto leaves = constLeaves(band);
     std::vector<std::vector<Sphere>> perLeaf(leaves.size());

@@ -143,16 +143,34 @@ openvdb::FloatGrid::Ptr rasterizeDensity(const PseudoMolecule& molecule, const D
                 const double rc2 = cutoffRadii * cutoffRadii / inv;
                 const Coord lo = openvdb::Coord::maxComponent(boxes[i].lo, origin);
                 const Coord hi = openvdb::Coord::minComponent(boxes[i].hi, origin.offsetBy(7));
+                if (lo.x() > hi.x() || lo.y() > hi.y() || lo.z() > hi.z()) continue;
+                // The blob is separable: exp(B (d^2/r^2 - 1)) = e^-B * ex(x) * ey(y) * ez(z), so
+                // three short tables of exponentials replace one exp per voxel.
+                double ex[8], ey[8], ez[8], dx2[8], dy2[8], dz2[8];
                 for (int x = lo.x(); x <= hi.x(); ++x) {
-                    const double dx2 = (x - c.x()) * (x - c.x());
+                    dx2[x - lo.x()] = (x - c.x()) * (x - c.x());
+                    ex[x - lo.x()] = std::exp(B * dx2[x - lo.x()] * inv);
+                }
+                for (int y = lo.y(); y <= hi.y(); ++y) {
+                    dy2[y - lo.y()] = (y - c.y()) * (y - c.y());
+                    ey[y - lo.y()] = std::exp(B * dy2[y - lo.y()] * inv);
+                }
+                for (int z = lo.z(); z <= hi.z(); ++z) {
+                    dz2[z - lo.z()] = (z - c.z()) * (z - c.z());
+                    ez[z - lo.z()] = std::exp(B * dz2[z - lo.z()] * inv);
+                }
+                const double peak = std::exp(-B);
+                for (int x = lo.x(); x <= hi.x(); ++x) {
+                    const double fx = peak * ex[x - lo.x()];
                     for (int y = lo.y(); y <= hi.y(); ++y) {
-                        const double dxy2 = dx2 + (y - c.y()) * (y - c.y());
+                        const double dxy2 = dx2[x - lo.x()] + dy2[y - lo.y()];
                         if (dxy2 > rc2) continue;
+                        const double fxy = fx * ey[y - lo.y()];
+                        const openvdb::Index row = LeafT::coordToOffset(Coord(x, y, lo.z()));
                         for (int z = lo.z(); z <= hi.z(); ++z) {
-                            const double d2 = dxy2 + (z - c.z()) * (z - c.z());
-                            if (d2 > rc2) continue;
-                            const openvdb::Index offset = LeafT::coordToOffset(Coord(x, y, z));
-                            sum[offset] += std::exp(B * (d2 * inv - 1.0));
+                            if (dxy2 + dz2[z - lo.z()] > rc2) continue;
+                            const openvdb::Index offset = row + openvdb::Index(z - lo.z());
+                            sum[offset] += fxy * ez[z - lo.z()];
                             touched[offset] = true;
                             ++count;
                         }
@@ -225,6 +243,10 @@ double boundaryIsovalue(const openvdb::FloatGrid& density, const openvdb::BoolGr
         if (!params) return std::exp(d);
         return std::exp(logK + params->blobbyness * d * d / (params->radius * params->radius));
     };
+    // Faces on the volume's own boundary (an object cut by the field of view) have no
+    // packing beyond them: leave them out.
+    const bool hasFileBox = bool(mask.getMetadata<openvdb::Vec3IMetadata>(meta::kFileMin));
+    const openvdb::CoordBBox volumeBox = hasFileBox ? volumeIndexBox(mask) : openvdb::CoordBBox();
     const auto leaves = constLeaves(mask.tree());
     std::vector<double> logSum(leaves.size(), 0.0);
     std::vector<std::uint64_t> faces(leaves.size(), 0), empty(leaves.size(), 0);
@@ -239,6 +261,7 @@ double boundaryIsovalue(const openvdb::FloatGrid& density, const openvdb::BoolGr
                 const Coord c = it.getCoord();
                 for (const Coord& step : kSteps) {
                     if (maskAcc.isValueOn(c + step)) continue;
+                    if (!volumeBox.empty() && !volumeBox.isInside(c + step)) continue;
                     const Vec3d midpoint = mask.indexToWorld(c.asVec3d() + 0.5 * step.asVec3d());
                     const double value = sampler.wsSample(midpoint);
                     if (value > 0.0) {

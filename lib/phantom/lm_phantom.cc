@@ -169,7 +169,11 @@ Phantom makeLmPhantom(const PhantomOptions& options)
 {
     if (!(options.scale > 0.0) || !std::isfinite(options.scale))
         throw Error("--scale", "must be a positive number");
-    const DenseDims dims{int(std::lround(153 * options.scale)), 102, 51};
+    if (!options.dims.empty() && (options.dims.size() != 3 || *std::min_element(options.dims.begin(), options.dims.end()) < 8 ||
+                                  *std::max_element(options.dims.begin(), options.dims.end()) > 20000))
+        throw Error("--dims", "expected X,Y,Z voxels, each in [8, 20000]");
+    const DenseDims dims = options.dims.empty() ? DenseDims{int(std::lround(153 * options.scale)), 102, 51}
+                                                : DenseDims{options.dims[0], options.dims[1], options.dims[2]};
     const double h = kVoxelNm;
     const Vec3d boxMin(-0.5 * h), boxMax = Vec3d(dims.nx, dims.ny, dims.nz) * h - Vec3d(0.5 * h);
     if (boxMax.x() - boxMin.x() < kFirstZDiskNm + kZDiskJitterNm + kNodeJitterXNm + kNodeMarginNm)

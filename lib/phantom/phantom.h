@@ -22,6 +22,9 @@ namespace myomesh {
 struct PhantomOptions {
     std::uint64_t seed = 1;
     double scale = 1.0; ///< em: voxels per axis x scale (voxel size / scale); lm: field of view x scale
+    /// lm only: the stack's size in voxels (x, y, z); empty: 153 x scale, 102, 51. The paper's
+    /// stack (21.1 x 10.7 x 5.0 um at 59 nm) is 358 x 181 x 85.
+    std::vector<int> dims;
 };
 
 struct Phantom {

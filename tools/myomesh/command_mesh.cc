@@ -9,6 +9,7 @@
 #include "mesh/improve_mesh.h"
 #include "mesh/mesh_file.h"
 #include "mesh/mesh_quality.h"
+#include "mesh/voxelize_mesh.h"
 
 #include <chrono>
 #include <cstdio>
@@ -175,6 +176,27 @@ void runQuality(const QualityArgs& a, const CommonFlags& flags)
     }
 }
 
+struct VoxelizeArgs {
+    std::string input, output;
+    double voxelSizeNm = 0.0;
+};
+
+void runVoxelize(const VoxelizeArgs& a, const CommonFlags& flags)
+{
+    volumeFormatOf(a.output);
+    checkWritableOutput(a.output);
+    const TriangleMesh mesh = readMesh(a.input);
+    const auto mask = voxelizeMesh(mesh, a.voxelSizeNm, a.input);
+    writeVolume(*mask, a.output);
+    const double voxelVolume = a.voxelSizeNm * a.voxelSizeNm * a.voxelSizeNm;
+    nlohmann::json j{{"output", a.output},
+                     {"active_voxels", mask->tree().activeVoxelCount()},
+                     {"voxel_volume_nm3", double(mask->tree().activeVoxelCount()) * voxelVolume},
+                     {"mesh_volume_nm3", enclosedVolume(mesh)}};
+    if (flags.json) printJson(j);
+    else if (!isQuiet()) std::cerr << "wrote " << a.output << ": " << j["active_voxels"] << " voxels\n";
+}
+
 } // namespace
 
 nlohmann::json meshInfoJson(const std::string& path)
@@ -227,7 +249,15 @@ std::vector<Command> addMeshCommands(CLI::App& app, CommonFlags& flags)
     quality->add_flag("--no-self-intersections", q->skipIntersections, "Skip the self-intersection test");
     addCommonFlags(*quality, flags);
 
+    auto v = std::make_shared<VoxelizeArgs>();
+    CLI::App* voxelize = app.add_subcommand("voxelize", "Voxel mask of a closed surface mesh (voxels whose centres lie inside)");
+    voxelize->add_option("MESH", v->input, "Closed surface mesh")->required();
+    voxelize->add_option("-o,--output", v->output, "Mask volume (.vdb: bool grid named mask; .tif .mrc: 0/1)")->required();
+    voxelize->add_option("--voxel-size", v->voxelSizeNm, "Voxel size in nm")->required();
+    addCommonFlags(*voxelize, flags);
+
     return {{surface, [s, &flags] { runSurface(*s, flags); }},
+            {voxelize, [v, &flags] { runVoxelize(*v, flags); }},
             {improve, [i, &flags] { runImprove(*i, flags); }},
             {quality, [q, &flags] { runQuality(*q, flags); }}};
 }

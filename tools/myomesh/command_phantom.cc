@@ -16,6 +16,7 @@ struct PhantomArgs {
     std::string kind, out;
     std::uint64_t seed = 1;
     double scale = 1.0;
+    std::vector<int> dims;
 };
 
 void runPhantom(const PhantomArgs& args, const CommonFlags& flags)
@@ -24,6 +25,8 @@ void runPhantom(const PhantomArgs& args, const CommonFlags& flags)
     PhantomOptions options;
     options.seed = args.seed;
     options.scale = args.scale;
+    if (!args.dims.empty() && args.kind != "lm") throw Error("--dims", "only the lm phantom takes a stack size");
+    options.dims = args.dims;
     const Phantom phantom = (args.kind == "em") ? makeEmPhantom(options) : makeLmPhantom(options);
     const std::vector<std::string> files = writePhantom(phantom, args.out);
     const std::string image = args.out + (args.kind == "em" ? "/image.mrc" : "/image.tif");
@@ -54,6 +57,7 @@ Command addPhantomCommand(CLI::App& app, CommonFlags& flags)
     sub->add_option("--out,-o", args->out, "Output folder")->required();
     sub->add_option("--seed", args->seed, "Random seed (same seed, same phantom)");
     sub->add_option("--scale", args->scale, "em: voxels per axis x S (finer voxels); lm: field of view along x x S");
+    sub->add_option("--dims", args->dims, "lm: stack size X,Y,Z in voxels (the paper's stack: 358,181,85)")->delimiter(',')->expected(3);
     addCommonFlags(*sub, flags);
     return {sub, [args, &flags] { runPhantom(*args, flags); }};
 }

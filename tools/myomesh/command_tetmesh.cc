@@ -24,8 +24,8 @@ struct TetmeshArgs {
     double boundSphere = 2.0, boundBox = 0.0;
     bool noBound = false;
     int boundSubdivisions = 3;
-    double maxVolume = 0.0, minDihedral = 0.0, radiusEdge = 2.0, timeLimit = 0.0;
-    bool preserveSurface = false;
+    double maxVolume = 0.0, minDihedral = 5.0, optMaxDihedral = 150.0, radiusEdge = 2.0, timeLimit = 0.0;
+    bool preserveSurface = false, noSmoothing = false;
     std::vector<int> holes;              ///< 1-based surface numbers whose inside is left empty
     std::vector<double> regionMaxVolume; ///< one per surface, 0: none
 };
@@ -64,6 +64,8 @@ void runTetmesh(const TetmeshArgs& args, const CommonFlags& flags)
     options.boundSubdivisions = args.boundSubdivisions;
     options.maxVolume = args.maxVolume;
     options.minDihedralDeg = args.minDihedral;
+    options.optMaxDihedralDeg = args.optMaxDihedral;
+    options.smoothSlivers = !args.noSmoothing;
     options.radiusEdgeRatio = args.radiusEdge;
     options.preserveSurface = args.preserveSurface;
     options.timeLimitSeconds = args.timeLimit;
@@ -77,10 +79,15 @@ void runTetmesh(const TetmeshArgs& args, const CommonFlags& flags)
     if (!args.polyPath.empty()) writeTetgenPoly(args.polyPath, plc, write.provenance);
 
     double seconds = 0;
-    const TetMesh mesh = runTetgen(plc, switches, options.timeLimitSeconds, options.subject, ChildFault::None, &seconds);
+    TetMesh mesh = runTetgen(plc, switches, options.timeLimitSeconds, options.subject, ChildFault::None, &seconds);
     if (mesh.tetrahedra.empty()) throw Error(args.output, "TetGen produced no tetrahedra");
+    SliverSmoothing smoothing;
+    if (options.smoothSlivers) smoothing = improveSmallDihedrals(mesh, options.minDihedralDeg);
     TetMeshReport report = computeTetMeshReport(mesh);
     report.seconds = seconds;
+    report.smoothedBelow = smoothing.below;
+    report.smoothedMoves = smoothing.moved;
+    report.smoothSeconds = smoothing.seconds;
     writeTetMesh(args.output, mesh, write);
 
     nlohmann::json j = tetMeshReportJson(report);
@@ -118,7 +125,13 @@ Command addTetmeshCommand(CLI::App& app, CommonFlags& flags)
     sub->add_option("--max-volume", a->maxVolume, "Largest tetrahedron volume (nm^3), everywhere");
     sub->add_option("--region-max-volume", a->regionMaxVolume, "Largest tetrahedron volume (nm^3) inside each surface, one value per surface (0: none)")
         ->delimiter(',');
-    sub->add_option("--min-dihedral", a->minDihedral, "Lower bound on dihedral angles (degrees)");
+    sub->add_option("--min-dihedral", a->minDihedral,
+                    "Lower bound on dihedral angles (degrees): TetGen's -q ratio/D, then sliver smoothing of the tetrahedra still below it (0: neither)")
+        ->capture_default_str();
+    sub->add_option("--opt-max-dihedral", a->optMaxDihedral,
+                    "TetGen's mesh optimization (-o/D) flips away dihedral angles above this (degrees; 0: TetGen's 165)")
+        ->capture_default_str();
+    sub->add_flag("--no-smoothing", a->noSmoothing, "No sliver smoothing after TetGen (TetGen's mesh as it is)");
     sub->add_option("--radius-edge", a->radiusEdge, "Upper bound on radius-edge ratio (0: no quality refinement)")->capture_default_str();
     sub->add_flag("--preserve-surface", a->preserveSurface, "No Steiner points on the input surfaces (TetGen -Y)");
     sub->add_option("--hole", a->holes, "Leave the inside of these surfaces (1-based numbers) empty")->delimiter(',');

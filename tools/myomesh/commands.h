@@ -15,7 +15,7 @@ Command addSkeletonCommand(CLI::App& app, CommonFlags& flags);
 std::vector<Command> addSegmentCommands(CLI::App& app, CommonFlags& flags);
 /// pack, density
 std::vector<Command> addModelCommands(CLI::App& app, CommonFlags& flags);
-/// surface, improve, quality
+/// surface, voxelize, improve, quality
 std::vector<Command> addMeshCommands(CLI::App& app, CommonFlags& flags);
 Command addTetmeshCommand(CLI::App& app, CommonFlags& flags);
 /// run: the whole pipeline from a configuration or a preset
