@@ -81,7 +81,6 @@ openvdb::FloatGrid::Ptr rasterizeDensity(const PseudoMolecule& molecule, const D
     // Index boxes of the spheres' cutoff balls (voxel centres at i * voxel).
     const std::size_t n = spheres.size();
     std::vector<SphereBox> boxes(n);
-    std::vector<std::size_t> leafCounts(n + 1, 0);
     // Leaf keys hold 21 bits an axis: keep every cutoff box well inside that range.
     const double limit = double(kAxisOffset) * 8.0 - 16.0;
     for (std::size_t i = 0; i < n; ++i) {
@@ -90,53 +89,73 @@ openvdb::FloatGrid::Ptr rasterizeDensity(const PseudoMolecule& molecule, const D
         if (!(std::abs(c.x()) + rc < limit && std::abs(c.y()) + rc < limit && std::abs(c.z()) + rc < limit))
             throw Error(subject, "sphere " + std::to_string(i + 1) + " lies too far from the origin, or is too big, for this voxel size");
     }
+    // Spheres binned by the leaf of their centre voxel, in (leaf, index) order.
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> byCentre(n);
+    double maxReach = 0.0;
+    for (std::size_t i = 0; i < n; ++i) maxReach = std::max(maxReach, cutoffRadii * spheres[i].radiusNm / voxel);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
             const Vec3d c = spheres[i].centerNm / voxel;
             const double rc = cutoffRadii * spheres[i].radiusNm / voxel;
-            Coord lo, hi;
+            Coord lo, hi, centre;
             for (int a = 0; a < 3; ++a) {
                 lo[a] = int(std::ceil(c[a] - rc));
                 hi[a] = int(std::floor(c[a] + rc));
+                centre[a] = int(std::lround(c[a]));
             }
             boxes[i] = {lo, hi};
-            const Coord l0 = lo & ~7, l1 = hi & ~7;
-            leafCounts[i + 1] = std::size_t((l1.x() - l0.x()) / 8 + 1) * ((l1.y() - l0.y()) / 8 + 1) * ((l1.z() - l0.z()) / 8 + 1);
+            byCentre[i] = {leafKey(centre & ~7), std::uint32_t(i)};
         }
     });
-    for (std::size_t i = 0; i < n; ++i) leafCounts[i + 1] += leafCounts[i];
-
-    // (leaf, sphere) pairs, sorted: each leaf then sums its spheres in input order.
-    std::vector<std::pair<std::uint64_t, std::uint32_t>> pairs(leafCounts[n]);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i) {
-            const Coord l0 = boxes[i].lo & ~7, l1 = boxes[i].hi & ~7;
-            std::size_t k = leafCounts[i];
-            for (int x = l0.x(); x <= l1.x(); x += 8)
-                for (int y = l0.y(); y <= l1.y(); y += 8)
-                    for (int z = l0.z(); z <= l1.z(); z += 8) pairs[k++] = {leafKey(Coord(x, y, z)), std::uint32_t(i)};
+    tbb::parallel_sort(byCentre.begin(), byCentre.end());
+    std::vector<std::uint64_t> binKeys;
+    std::vector<std::size_t> binStarts;
+    for (std::size_t k = 0; k < n; ++k)
+        if (k == 0 || byCentre[k].first != byCentre[k - 1].first) {
+            binKeys.push_back(byCentre[k].first);
+            binStarts.push_back(k);
         }
-    });
-    tbb::parallel_sort(pairs.begin(), pairs.end());
-    std::vector<std::size_t> leafStarts;
-    for (std::size_t k = 0; k < pairs.size(); ++k)
-        if (k == 0 || pairs[k].first != pairs[k - 1].first) leafStarts.push_back(k);
-    leafStarts.push_back(pairs.size());
+    binStarts.push_back(n);
+    // A sphere reaches at most `reach` leaves away from its centre's leaf.
+    const int reach = int(std::ceil((maxReach + 1.0) / 8.0));
+    std::vector<Coord> neighbourSteps;
+    for (int dx = -reach; dx <= reach; ++dx)
+        for (int dy = -reach; dy <= reach; ++dy)
+            for (int dz = -reach; dz <= reach; ++dz) neighbourSteps.push_back(Coord(8 * dx, 8 * dy, 8 * dz));
+    // The leaves any bin can reach.
+    std::vector<std::uint64_t> leafKeys;
+    leafKeys.reserve(binKeys.size() * neighbourSteps.size());
+    for (std::uint64_t key : binKeys) {
+        const Coord origin = leafOrigin(key);
+        for (const Coord& step : neighbourSteps) leafKeys.push_back(leafKey(origin + step));
+    }
+    tbb::parallel_sort(leafKeys.begin(), leafKeys.end());
+    leafKeys.erase(std::unique(leafKeys.begin(), leafKeys.end()), leafKeys.end());
 
     using LeafT = openvdb::FloatTree::LeafNodeType;
-    const std::size_t leafTotal = leafStarts.size() - 1;
+    const std::size_t leafTotal = leafKeys.size();
     std::vector<std::unique_ptr<LeafT>> leaves(leafTotal);
     std::vector<std::uint64_t> visits(leafTotal, 0);
+    // Each leaf sums the spheres of its neighbour bins in a fixed order (bin by bin, then by
+    // index), so the result does not depend on the thread count.
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leafTotal), [&](const tbb::blocked_range<std::size_t>& r) {
         double sum[LeafT::SIZE];
         bool touched[LeafT::SIZE];
+        std::vector<std::uint32_t> nearby;
         for (std::size_t li = r.begin(); li != r.end(); ++li) {
-            const Coord origin = leafOrigin(pairs[leafStarts[li]].first);
+            const Coord origin = leafOrigin(leafKeys[li]);
+            nearby.clear();
+            for (const Coord& step : neighbourSteps) {
+                const std::uint64_t key = leafKey(origin - step);
+                const auto it = std::lower_bound(binKeys.begin(), binKeys.end(), key);
+                if (it == binKeys.end() || *it != key) continue;
+                const std::size_t b = std::size_t(it - binKeys.begin());
+                for (std::size_t k = binStarts[b]; k < binStarts[b + 1]; ++k) nearby.push_back(byCentre[k].second);
+            }
             std::fill(sum, sum + LeafT::SIZE, 0.0);
             std::fill(touched, touched + LeafT::SIZE, false);
             std::uint64_t count = 0;
-            for (std::size_t k = leafStarts[li]; k < leafStarts[li + 1]; ++k) {
-                const std::uint32_t i = pairs[k].second;
+            for (const std::uint32_t i : nearby) {
                 const Sphere& sphere = spheres[i];
                 const Vec3d c = sphere.centerNm / voxel;
                 const double inv = voxel * voxel / (sphere.radiusNm * sphere.radiusNm);
@@ -144,21 +163,25 @@ openvdb::FloatGrid::Ptr rasterizeDensity(const PseudoMolecule& molecule, const D
                 const Coord lo = openvdb::Coord::maxComponent(boxes[i].lo, origin);
                 const Coord hi = openvdb::Coord::minComponent(boxes[i].hi, origin.offsetBy(7));
                 if (lo.x() > hi.x() || lo.y() > hi.y() || lo.z() > hi.z()) continue;
-                // The blob is separable: exp(B (d^2/r^2 - 1)) = e^-B * ex(x) * ey(y) * ez(z), so
-                // three short tables of exponentials replace one exp per voxel.
+                // The blob is separable: exp(B (d^2/r^2 - 1)) = e^-B * ex(x) * ey(y) * ez(z).
                 double ex[8], ey[8], ez[8], dx2[8], dy2[8], dz2[8];
-                for (int x = lo.x(); x <= hi.x(); ++x) {
-                    dx2[x - lo.x()] = (x - c.x()) * (x - c.x());
-                    ex[x - lo.x()] = std::exp(B * dx2[x - lo.x()] * inv);
-                }
-                for (int y = lo.y(); y <= hi.y(); ++y) {
-                    dy2[y - lo.y()] = (y - c.y()) * (y - c.y());
-                    ey[y - lo.y()] = std::exp(B * dy2[y - lo.y()] * inv);
-                }
-                for (int z = lo.z(); z <= hi.z(); ++z) {
-                    dz2[z - lo.z()] = (z - c.z()) * (z - c.z());
-                    ez[z - lo.z()] = std::exp(B * dz2[z - lo.z()] * inv);
-                }
+                // Along an axis, exp(k (x - c)^2) at consecutive x is a geometric recurrence:
+                // three exponentials instead of one per voxel.
+                auto table = [&](int from, int to, double centre, double* e, double* d2) {
+                    const double k = B * inv, t0 = from - centre;
+                    double value = std::exp(k * t0 * t0), ratio = std::exp(k * (2.0 * t0 + 1.0));
+                    const double step = std::exp(2.0 * k);
+                    for (int x = from; x <= to; ++x) {
+                        const double t = x - centre;
+                        d2[x - from] = t * t;
+                        e[x - from] = value;
+                        value *= ratio;
+                        ratio *= step;
+                    }
+                };
+                table(lo.x(), hi.x(), c.x(), ex, dx2);
+                table(lo.y(), hi.y(), c.y(), ey, dy2);
+                table(lo.z(), hi.z(), c.z(), ez, dz2);
                 const double peak = std::exp(-B);
                 for (int x = lo.x(); x <= hi.x(); ++x) {
                     const double fx = peak * ex[x - lo.x()];

@@ -10,9 +10,10 @@
 /// erfc(sqrt(-B (rc^2 - h^2)) / r), so rc follows in closed form (about 4.2 r for sheets
 /// and 4.1 r for lines at the paper's parameters and tolerance 1e-3).
 ///
-/// Parallel and deterministic: spheres are binned by the 8^3 leaves their cutoff boxes
-/// touch, each leaf sums its spheres in input order in double precision, and leaves are
-/// added to the tree in a fixed order, so the grid is bitwise the same for any thread count.
+/// Parallel and deterministic: spheres are binned by the 8^3 leaf of their centre; each leaf
+/// sums, in double precision, the spheres of the bins within reach in a fixed order (bin by
+/// bin, then by input index), and leaves are added to the tree in a fixed order, so the grid
+/// is bitwise the same for any thread count.
 #include "model/pqr.h"
 
 #include <openvdb/openvdb.h>
