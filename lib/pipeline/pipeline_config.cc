@@ -52,12 +52,21 @@ PipelineConfig parsePipelineConfig(const json& config, const std::string& subjec
 {
     if (!config.is_object()) throw Error(subject, "the configuration must be a JSON object");
     for (const auto& [key, value] : config.items())
-        if (key != "input" && key != "stages" && key != "preset" && key != "description")
-            throw Error(subject, "unknown key '" + key + "' (expected input, stages, preset, description)");
+        if (key != "input" && key != "stages" && key != "preset" && key != "description" && key != "input_voxel_size_nm")
+            throw Error(subject, "unknown key '" + key + "' (expected input, input_voxel_size_nm, stages, preset, description)");
     PipelineConfig p;
     if (config.contains("input")) {
         if (!config["input"].is_string()) throw Error(subject + ": input", "expected a file name");
         p.input = config["input"].get<std::string>();
+    }
+    if (config.contains("input_voxel_size_nm")) {
+        const json& v = config["input_voxel_size_nm"];
+        if (!v.is_array() || (v.size() != 1 && v.size() != 3))
+            throw Error(subject + ": input_voxel_size_nm", "expected [x, y, z] or [size] in nm");
+        for (const json& x : v) {
+            if (!x.is_number() || !(x.get<double>() > 0.0)) throw Error(subject + ": input_voxel_size_nm", "expected positive numbers");
+            p.inputVoxelSizeNm.push_back(x.get<double>());
+        }
     }
     if (config.contains("preset")) p.preset = config["preset"].is_string() ? config["preset"].get<std::string>() : "";
     if (!config.contains("stages")) throw Error(subject + ": stages", "missing: list the stages to run");
@@ -185,6 +194,7 @@ json pipelineConfigJson(const PipelineConfig& config)
 {
     json j;
     j["input"] = config.input;
+    if (!config.inputVoxelSizeNm.empty()) j["input_voxel_size_nm"] = config.inputVoxelSizeNm;
     if (!config.preset.empty()) j["preset"] = config.preset;
     j["stages"] = json::array();
     for (const StageSpec& s : config.stages) {
@@ -206,6 +216,11 @@ std::vector<std::string> stageArguments(const StageSpec& stage, const PipelineCo
     if (!stage.output.empty()) {
         if (stage.command != "convert") args.push_back("-o"); // convert IN OUT
         args.push_back(runDir + "/" + stage.output);
+    }
+    const bool readsInput = std::find(stage.inputs.begin(), stage.inputs.end(), "$input") != stage.inputs.end();
+    if (readsInput && !config.inputVoxelSizeNm.empty() && !stage.options.contains("voxel-size")) {
+        args.push_back("--voxel-size");
+        args.push_back(optionValue(json(config.inputVoxelSizeNm), "input_voxel_size_nm"));
     }
     for (const auto& [key, value] : stage.options.items()) {
         if (value.is_boolean()) {

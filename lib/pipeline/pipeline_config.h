@@ -5,7 +5,7 @@
 /// stage can be rerun from the files the earlier ones left there.
 ///
 /// The configuration is JSON (docs/pipeline.md):
-///   { "input": "image.mrc",
+///   { "input": "image.mrc", "input_voxel_size_nm": [56, 56, 200] (optional),
 ///     "stages": [ { "name": "segment", "command": "segment",
 ///                   "inputs": ["preprocessed.vdb"], "output": "labels.vdb",
 ///                   "options": { "preset": "em-dyad" } }, ... ] }
@@ -31,6 +31,9 @@ struct StageSpec {
 struct PipelineConfig {
     std::string input;               ///< the pipeline's input file (absolute or as given)
     std::string preset;              ///< the preset it came from, if any
+    /// Voxel size of the input in nm (x, y, z), for inputs that do not store it; passed as
+    /// --voxel-size to the stages that read "$input". Empty: from the file.
+    std::vector<double> inputVoxelSizeNm;
     std::vector<StageSpec> stages;
 };
 

@@ -30,6 +30,7 @@ struct RunArgs {
     std::string source, output, preset;
     std::vector<std::string> stages;
     std::string from;
+    std::vector<double> voxelSize;
 };
 
 /// Parses a stage's arguments with the real subcommand parsers, so a bad option, a wrong
@@ -113,6 +114,10 @@ void runRun(const RunArgs& a, const CommonFlags& flags)
         if (!config.input.empty() && fs::path(config.input).is_relative())
             config.input = (fs::absolute(a.source).parent_path() / config.input).lexically_normal().string();
     }
+    if (!a.voxelSize.empty()) {
+        const openvdb::Vec3d v = voxelSizeFromList(a.voxelSize, "--voxel-size");
+        config.inputVoxelSizeNm = {v.x(), v.y(), v.z()};
+    }
     const std::string dir = fs::absolute(a.output).lexically_normal().string();
     for (const StageSpec& stage : config.stages) checkStageArguments(stage, stageArguments(stage, config, dir));
 
@@ -164,6 +169,8 @@ Command addRunCommand(CLI::App& app, CommonFlags& flags)
         ->check(CLI::IsMember({"em-dyad", "lm-network"}));
     sub->add_option("--stage", a->stages, "Rerun only these stages from the files in the run folder")->delimiter(',');
     sub->add_option("--from", a->from, "Rerun from this stage on");
+    sub->add_option("--voxel-size", a->voxelSize, "Voxel size of the input in nm, X,Y,Z or one value (for files that do not store it)")
+        ->delimiter(',')->expected(1, 3);
     addCommonFlags(*sub, flags);
     return {sub, [a, &flags] { runRun(*a, flags); }};
 }
