@@ -245,6 +245,23 @@ TEST(CliRun, BadConfigurationsNameTheKeyBeforeAnyWork)
     EXPECT_EQ(r.exitCode, 0) << r.err;
     EXPECT_TRUE(fs::exists(dir.file("good/b.vdb")));
     EXPECT_TRUE(fs::exists(dir.file("good/report.md")));
+
+    // A stage that fails at run time ends the run with a clear error; the earlier stages'
+    // files, the manifest (naming the failed stage) and the report stay.
+    const std::string failing = write("failing.json",
+                                      "{\"input\": \"image.mrc\", \"stages\": ["
+                                      "{\"name\": \"smooth\", \"command\": \"bilateral\", \"inputs\": [\"$input\"], \"output\": \"b.vdb\"},"
+                                      "{\"name\": \"mesh\", \"command\": \"surface\", \"inputs\": [\"b.vdb\"], \"output\": \"s.off\", "
+                                      "\"options\": {\"iso\": 1e9}}]}");
+    const CommandResult f = runMyomesh("run " + q(failing) + " -o " + q(dir.file("failing")) + " --quiet");
+    EXPECT_EQ(f.exitCode, 1);
+    EXPECT_NE(f.err.find("stage mesh"), std::string::npos) << f.err;
+    EXPECT_TRUE(fs::exists(dir.file("failing/b.vdb")));
+    EXPECT_FALSE(fs::exists(dir.file("failing/s.off")));
+    std::ifstream m(dir.file("failing/manifest.json"));
+    const json manifest = json::parse(m);
+    EXPECT_EQ(manifest["failed_stage"]["name"], "mesh");
+    EXPECT_TRUE(fs::exists(dir.file("failing/report.md")));
 }
 
 } // namespace

@@ -1,6 +1,7 @@
 #include "model/rasterize_density.h"
 
 #include "core/error.h"
+#include "core/progress.h"
 #include "core/volume.h"
 
 #include "core/leaf_list.h"
@@ -304,9 +305,14 @@ double boundaryIsovalue(const openvdb::FloatGrid& density, const openvdb::BoolGr
         zero += empty[i];
     }
     if (count == 0) throw Error(subject, "the density is zero on the whole boundary of the mask: they do not overlap");
-    if (zero > count / 100)
+    // Parts thinner than the packing depth hold no spheres, so some faces see no density;
+    // most of them seeing none means the mask is not the one the spheres came from.
+    if (zero > count)
         throw Error(subject, std::to_string(zero) + " of " + std::to_string(zero + count) +
                                  " boundary faces of the mask lie outside the density: is it the mask the spheres were packed in?");
+    if (zero > count / 100)
+        note(subject + ": " + std::to_string(zero) + " of " + std::to_string(zero + count) +
+             " boundary faces lie outside the density (parts thinner than the packing depth) and are left out of the fit");
     return fromDistance(total / double(count));
 }
 

@@ -49,7 +49,9 @@ openvdb::FloatGrid::Ptr rasterizeDensity(const PseudoMolecule& molecule, const D
 /// object voxel centre and a background 6-neighbour's). The closed forms assume a flat layer
 /// at a known depth; on curved objects (a convex shell of blobs has less field outside it,
 /// by about the factor (R - h) / R) this puts the surface back on the segmented boundary.
-/// Throws Error(subject) when the density is zero on the whole boundary.
+/// Faces where the density is zero (parts thinner than the packing depth) are left out, with
+/// a note when they are more than 1 %. Throws Error(subject) when they are the majority (the
+/// mask is not the one the spheres were packed in).
 double boundaryIsovalue(const openvdb::FloatGrid& density, const openvdb::BoolGrid& mask,
                         const std::string& subject = "density");
 

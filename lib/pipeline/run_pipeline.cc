@@ -136,10 +136,17 @@ json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options
         if (!options.quiet) note("[" + std::to_string(i + 1) + "/" + std::to_string(config.stages.size()) + "] " + stage.name + ": " + line);
         const std::string logPath = dir + "/" + stage.name + ".log";
         StageRun run = runner(stage, args, logPath);
-        if (run.exitCode != 0)
-            throw Error("stage " + stage.name, (run.errorMessage.empty() ? "failed with exit status " + std::to_string(run.exitCode)
-                                                                         : run.errorMessage) +
-                                                   " (log: " + logPath + ")");
+        if (run.exitCode != 0) {
+            // Keep what the earlier stages made: the manifest says which stage failed and why.
+            entry["exit_code"] = run.exitCode;
+            entry["error"] = (run.errorMessage.empty() ? "failed with exit status " + std::to_string(run.exitCode) : run.errorMessage);
+            entry["log"] = logPath;
+            entry["seconds"] = run.seconds;
+            entry["peak_memory_mib"] = run.peakMemoryMiB;
+            manifest["stages"].push_back(entry);
+            manifest["failed_stage"] = {{"name", stage.name}, {"error", entry["error"]}, {"log", logPath}};
+            break;
+        }
         entry["seconds"] = run.seconds;
         entry["peak_memory_mib"] = run.peakMemoryMiB;
         entry["result"] = run.result;

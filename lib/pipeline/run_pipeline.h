@@ -35,8 +35,9 @@ struct RunPipelineOptions {
     bool quiet = false;
 };
 
-/// Runs the stages; throws Error naming the stage when one fails (its log is named too).
-/// Returns the manifest (also written to runDir/manifest.json).
+/// Runs the stages in order and returns the manifest (also written to runDir/manifest.json).
+/// A stage that fails ends the run: the manifest then has "failed_stage" {name, error, log}
+/// and the earlier stages' files stay. Throws Error for problems found before any stage runs.
 nlohmann::json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options, const StageRunner& runner);
 
 /// FNV-1a 64-bit checksum of a file, as 16 hex digits.

@@ -148,6 +148,10 @@ std::string writePipelineReport(const json& manifest, const std::string& runDir)
            << ")\n";
     md << "- started " << manifest.value("started", "") << ", " << fmt(manifest.value("seconds", 0.0), 3) << " s in all\n\n";
 
+    if (manifest.contains("failed_stage"))
+        md << "**The run stopped at stage `" << manifest["failed_stage"]["name"].get<std::string>() << "`:** "
+           << manifest["failed_stage"]["error"].get<std::string>() << " (log: `" << manifest["failed_stage"]["log"].get<std::string>()
+           << "`). The numbers below are those of the stages before it.\n\n";
     const std::vector<ReportFigure> figures = writeReportFigures(manifest, runDir);
     for (const ReportFigure& f : figures) md << "![" << f.caption << "](" << f.file << ")\n\n*" << f.caption << "*\n\n";
 
@@ -222,7 +226,7 @@ std::string writePipelineReport(const json& manifest, const std::string& runDir)
     md << "## Stages\n\n| stage | command | seconds | peak memory (MiB) | output |\n|---|---|---|---|---|\n";
     for (const json& s : manifest["stages"])
         md << "| " << s["name"].get<std::string>() << " | " << s["command"].get<std::string>() << " | " << fmt(s.value("seconds", 0.0), 3) << " | "
-           << fmt(s.value("peak_memory_mib", 0.0), 4) << " | " << s.value("output", std::string()) << " |\n";
+           << fmt(s.value("peak_memory_mib", 0.0), 4) << " | " << (s.contains("error") ? "failed" : s.value("output", std::string())) << " |\n";
     md << "\nEvery stage's command line, result and log are in `manifest.json`, `<stage>.json` and `<stage>.log`; "
           "rerun one with `myomesh run ... --stage NAME`.\n";
     // Histograms the stages wrote.

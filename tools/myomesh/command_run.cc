@@ -145,6 +145,11 @@ void runRun(const RunArgs& a, const CommonFlags& flags)
     }
     fs::rename(dir + "/manifest.json.tmp", dir + "/manifest.json");
     const std::string report = writePipelineReport(manifest, dir);
+    if (manifest.contains("failed_stage")) {
+        const nlohmann::json& f = manifest["failed_stage"];
+        throw Error("stage " + f["name"].get<std::string>(),
+                    f["error"].get<std::string>() + " (log: " + f["log"].get<std::string>() + "; the report of the stages before it: " + report + ")");
+    }
     if (flags.json) {
         nlohmann::json j = manifest["key_numbers"];
         j["report"] = report;
