@@ -9,13 +9,18 @@
 #include <openvdb/tools/Prune.h>
 #include <tbb/parallel_for.h>
 
+#include <sys/mman.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <new>
 #include <map>
-#include <queue>
 #include <memory>
 #include <set>
+#include <type_traits>
 #include <unordered_map>
 
 namespace myomesh {
@@ -59,11 +64,78 @@ struct VoxelRef {
     std::uint32_t leaf = 0, offset = 0;
 };
 
-/// The march's state in one leaf of the image, allocated when the front first reaches it.
+constexpr float kUnset = std::numeric_limits<float>::infinity();
+
+/// The march's state of one voxel (8 bytes, so a voxel's time and state share a cache line).
+/// time: the tentative or final arrival time, +inf while none was set. state: 0 unreached;
+/// L > 0 a frozen class voxel of label L; -(i + 1) a voxel with a tentative time set by the
+/// front of class i (i < 2^30); kBoundary + i a frozen boundary voxel of class i.
+struct MarchCell {
+    float time;
+    std::int32_t state;
+};
+constexpr std::int32_t kBoundary = std::numeric_limits<std::int32_t>::min();
+constexpr std::int32_t kMaxClasses = std::int32_t(1) << 30;
+inline bool isFrozen(std::int32_t state) { return state > 0 || state < -kMaxClasses; }
+inline std::int32_t tentativeState(std::uint32_t classIndex) { return -std::int32_t(classIndex) - 1; }
+
+/// The march's state in one leaf of the image (4 KB) and a copy of the leaf's speed values
+/// (2 KB, next to the state, in the block arena's huge pages), allocated when the front first
+/// reaches the leaf.
 struct MarchBlock {
-    float time[512];
-    std::int32_t label[512];
-    openvdb::util::NodeMask<3> timed, frozen; // all off
+    MarchCell cell[512];
+    float speed[512];
+    explicit MarchBlock(const float* speedValues)
+    {
+        for (MarchCell& c : cell) c = {kUnset, 0};
+        if (speedValues) std::memcpy(speed, speedValues, sizeof speed);
+        else std::fill(speed, speed + 512, 0.0f);
+    }
+};
+
+/// The march blocks, carved from 2 MB chunks (allocated as the front needs them, asked to be
+/// backed by huge pages where the system allows it: the march jumps between many blocks, and
+/// with 4 KB pages most of its time would go to TLB misses).
+class BlockArena {
+public:
+    static constexpr std::size_t kChunkBytes = std::size_t(2) << 20;
+    static constexpr std::size_t kPerChunk = kChunkBytes / sizeof(MarchBlock);
+    MarchBlock* make(const float* speedValues)
+    {
+        if (used_ == kPerChunk || chunks_.empty()) {
+            void* p = std::aligned_alloc(kChunkBytes, kChunkBytes);
+            if (!p) throw std::bad_alloc();
+#ifdef MADV_HUGEPAGE
+            madvise(p, kChunkBytes, MADV_HUGEPAGE);
+#endif
+            chunks_.emplace_back(static_cast<MarchBlock*>(p));
+            used_ = 0;
+        }
+        return new (chunks_.back().get() + used_++) MarchBlock(speedValues);
+    }
+
+private:
+    struct Free {
+        void operator()(MarchBlock* p) const { std::free(p); } // MarchBlock is trivially destructible
+    };
+    std::vector<std::unique_ptr<MarchBlock, Free>> chunks_;
+    std::size_t used_ = 0;
+};
+static_assert(std::is_trivially_destructible<MarchBlock>::value, "blocks are freed with their chunk");
+
+/// What the march needs of one leaf, in one record: its active mask, its values, the speed
+/// values, its march block (null until reached), its face neighbours (-1: none) and, once
+/// reached, the range of its values (NaN when a value is NaN), so that a voxel of a leaf
+/// inside a class's intensity range is admitted without reading its value.
+template <typename ValueT>
+struct alignas(64) LeafRecord {
+    openvdb::util::NodeMask<3> active;
+    const ValueT* value = nullptr;
+    const float* speed = nullptr;
+    std::int32_t neighbour[6] = {-1, -1, -1, -1, -1, -1};
+    double minValue = 0.0, maxValue = 0.0;
+    /// Whether every value of the leaf is in [lo, hi] (false when unsure).
+    bool inside(double lo, double hi) const { return minValue >= lo && maxValue <= hi; }
 };
 
 /// The image's leaves with their face neighbours, the speed leaves in the same order and
@@ -73,6 +145,7 @@ template <typename GridT>
 class MarchDomain {
 public:
     using LeafT = typename GridT::TreeType::LeafNodeType;
+    using ValueT = typename GridT::ValueType;
     static_assert(LeafT::DIM == 8, "8^3 leaves expected");
 
     MarchDomain(const GridT& image, const openvdb::FloatGrid& speed)
@@ -83,22 +156,25 @@ public:
             throw Error("(input)", "too many leaves for the march (at most 2^23 leaves of 8^3 voxels)");
         index_.reserve(leaves_.size() * 2);
         for (std::size_t l = 0; l < leaves_.size(); ++l) index_.emplace(leaves_[l], std::uint32_t(l));
-        neighbours_.resize(leaves_.size());
-        speedLeaves_.resize(leaves_.size());
-        blocks_.resize(leaves_.size());
+        records_.resize(leaves_.size());
+        blockOf_.assign(leaves_.size(), nullptr);
         auto acc = image.getConstAccessor();
         auto speedAcc = speed.getConstAccessor();
         for (std::size_t l = 0; l < leaves_.size(); ++l) {
+            LeafRecord<ValueT>& r = records_[l];
             const Coord origin = leaves_[l]->origin();
             for (int d = 0; d < 6; ++d) {
                 Coord o = origin;
                 o[d / 2] += (d & 1) ? 8 : -8;
                 const LeafT* n = acc.probeConstLeaf(o);
-                neighbours_[l][d] = n ? std::int32_t(index_.at(n)) : -1;
+                r.neighbour[d] = n ? std::int32_t(index_.at(n)) : -1;
             }
-            speedLeaves_[l] = speedAcc.probeConstLeaf(origin);
-            if (!speedLeaves_[l] && !leaves_[l]->isEmpty())
+            const auto* speedLeaf = speedAcc.probeConstLeaf(origin);
+            if (!speedLeaf && !leaves_[l]->isEmpty())
                 throw Error("(speed)", "the speed image does not cover the active voxels of the image");
+            r.active = leaves_[l]->getValueMask();
+            r.value = leaves_[l]->buffer().data();
+            r.speed = speedLeaf ? speedLeaf->buffer().data() : nullptr;
         }
     }
 
@@ -112,71 +188,324 @@ public:
         return {found->second, std::uint32_t(LeafT::coordToOffset(c))};
     }
 
-    /// The active neighbour of \p v along direction d (-x, +x, -y, +y, -z, +z).
-    bool step(const VoxelRef& v, int d, VoxelRef& n) const
+    /// The active neighbour of \p v along direction D (-x, +x, -y, +y, -z, +z).
+    template <int D>
+    bool step(const VoxelRef& v, VoxelRef& n) const
     {
-        const int shift = 6 - 3 * (d >> 1); // offset = x << 6 | y << 3 | z
+        constexpr int shift = 6 - 3 * (D >> 1); // offset = x << 6 | y << 3 | z
+        constexpr bool plus = (D & 1) != 0;
         const std::uint32_t local = (v.offset >> shift) & 7u;
-        if ((d & 1) ? local < 7u : local > 0u) {
+        if (plus ? local < 7u : local > 0u) {
             n.leaf = v.leaf;
-            n.offset = (d & 1) ? v.offset + (1u << shift) : v.offset - (1u << shift);
+            n.offset = plus ? v.offset + (1u << shift) : v.offset - (1u << shift);
         } else {
-            const std::int32_t l = neighbours_[v.leaf][d];
+            const std::int32_t l = records_[v.leaf].neighbour[D];
             if (l < 0) return false;
             n.leaf = std::uint32_t(l);
-            n.offset = (d & 1) ? v.offset - (7u << shift) : v.offset + (7u << shift);
+            n.offset = plus ? v.offset - (7u << shift) : v.offset + (7u << shift);
         }
-        return leaves_[n.leaf]->isValueOn(n.offset);
+        return records_[n.leaf].active.isOn(n.offset);
     }
 
-    double intensity(const VoxelRef& v) const { return double(leaves_[v.leaf]->getValue(v.offset)); }
-    float speed(const VoxelRef& v) const { return speedLeaves_[v.leaf]->getValue(v.offset); }
+    /// The voxel at \p v + direction D if its leaf exists (active or not): the march state of an
+    /// inactive voxel stays 0, so the tests of frozen neighbours need not look at the mask.
+    template <int D>
+    bool stepAny(const VoxelRef& v, VoxelRef& n) const
+    {
+        constexpr int shift = 6 - 3 * (D >> 1);
+        constexpr bool plus = (D & 1) != 0;
+        const std::uint32_t local = (v.offset >> shift) & 7u;
+        if (plus ? local < 7u : local > 0u) {
+            n.leaf = v.leaf;
+            n.offset = plus ? v.offset + (1u << shift) : v.offset - (1u << shift);
+            return true;
+        }
+        const std::int32_t l = records_[v.leaf].neighbour[D];
+        if (l < 0) return false;
+        n.leaf = std::uint32_t(l);
+        n.offset = plus ? v.offset - (7u << shift) : v.offset + (7u << shift);
+        return true;
+    }
+
+    const LeafRecord<ValueT>& record(std::uint32_t leaf) const { return records_[leaf]; }
+
+    /// Prefetches the state and speed of the 6 neighbours of \p v (those in reached leaves).
+    void prefetchNeighbourhood(const VoxelRef& v) const
+    {
+        auto one = [&](auto dir) {
+            VoxelRef n;
+            if (!stepAny<decltype(dir)::value>(v, n)) return;
+            if (const MarchBlock* b = blockOf_[n.leaf]) {
+                __builtin_prefetch(&b->cell[n.offset]);
+                __builtin_prefetch(&b->speed[n.offset]);
+            }
+        };
+        one(std::integral_constant<int, 0>{});
+        one(std::integral_constant<int, 1>{});
+        one(std::integral_constant<int, 2>{});
+        one(std::integral_constant<int, 3>{});
+        if (const MarchBlock* b = blockOf_[v.leaf]) __builtin_prefetch(&b->cell[v.offset]);
+    }
 
     MarchBlock& block(std::uint32_t leaf)
     {
-        if (!blocks_[leaf]) blocks_[leaf] = std::make_unique<MarchBlock>();
-        return *blocks_[leaf];
-    }
-    const MarchBlock* blockIfAny(std::uint32_t leaf) const { return blocks_[leaf].get(); }
-
-    void writeFrozen(openvdb::Int32Grid& labels, openvdb::FloatGrid& times) const
-    {
-        for (std::size_t l = 0; l < leaves_.size(); ++l) {
-            const MarchBlock* b = blocks_[l].get();
-            if (!b || b->frozen.isOff()) continue;
-            auto* labelLeaf = labels.tree().touchLeaf(leaves_[l]->origin());
-            auto* timeLeaf = times.tree().touchLeaf(leaves_[l]->origin());
-            for (auto it = b->frozen.beginOn(); it; ++it) {
-                labelLeaf->setValueOn(it.pos(), b->label[it.pos()]);
-                timeLeaf->setValueOn(it.pos(), b->time[it.pos()]);
+        MarchBlock* b = blockOf_[leaf];
+        if (!b) {
+            LeafRecord<ValueT>& r = records_[leaf];
+            b = blockOf_[leaf] = arena_.make(r.speed);
+            double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+            bool nan = false;
+            for (int n = 0; n < 512; ++n) {
+                const double v = double(r.value[n]);
+                nan |= std::isnan(v);
+                lo = std::min(lo, v), hi = std::max(hi, v);
             }
+            r.minValue = nan ? std::numeric_limits<double>::quiet_NaN() : lo;
+            r.maxValue = nan ? std::numeric_limits<double>::quiet_NaN() : hi;
         }
+        return *b;
+    }
+    const MarchBlock* blockIfAny(std::uint32_t leaf) const { return blockOf_[leaf]; }
+    MarchBlock* blockOf(std::uint32_t leaf) { return blockOf_[leaf]; }
+
+    /// The frozen voxels into \p labels and \p times (\p classLabels: the label of class i).
+    void writeFrozen(openvdb::Int32Grid& labels, openvdb::FloatGrid& times, const std::vector<int>& classLabels) const
+    {
+        struct Out {
+            const MarchBlock* block;
+            openvdb::Int32Tree::LeafNodeType* labels;
+            openvdb::FloatTree::LeafNodeType* times;
+        };
+        std::vector<Out> out;
+        for (std::size_t l = 0; l < leaves_.size(); ++l) {
+            const MarchBlock* b = blockOf_[l];
+            if (!b || std::none_of(b->cell, b->cell + 512, [](const MarchCell& c) { return isFrozen(c.state); })) continue;
+            out.push_back({b, labels.tree().touchLeaf(leaves_[l]->origin()), times.tree().touchLeaf(leaves_[l]->origin())});
+        }
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, out.size()), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                const MarchBlock& b = *out[i].block;
+                std::int32_t* label = out[i].labels->buffer().data();
+                float* time = out[i].times->buffer().data();
+                openvdb::util::NodeMask<3> frozen;
+                for (openvdb::Index n = 0; n < 512; ++n) {
+                    const std::int32_t state = b.cell[n].state;
+                    if (!isFrozen(state)) continue;
+                    frozen.setOn(n);
+                    label[n] = state > 0 ? state : -classLabels[std::size_t(state - kBoundary)];
+                    time[n] = b.cell[n].time;
+                }
+                out[i].labels->setValueMask(frozen);
+                out[i].times->setValueMask(frozen);
+            }
+        });
     }
 
 private:
     const GridT& image_;
     std::vector<const LeafT*> leaves_;
     std::unordered_map<const void*, std::uint32_t> index_;
-    std::vector<const openvdb::FloatTree::LeafNodeType*> speedLeaves_;
-    std::vector<std::array<std::int32_t, 6>> neighbours_;
-    std::vector<std::unique_ptr<MarchBlock>> blocks_;
+    std::vector<LeafRecord<ValueT>> records_;
+    BlockArena arena_;
+    std::vector<MarchBlock*> blockOf_; // null until the front reaches the leaf
 };
 
-/// A front entry (12 bytes, so the heap stays small in cache): tentative time, voxel
-/// (leaf index << 9 | offset) and class index. The heap pops the smallest (time, voxel,
-/// class), a total order, so ties are resolved the same way on every run.
-struct FrontEntry {
-    float time;
-    std::uint32_t voxel;
-    std::uint32_t classIndex;
-    VoxelRef ref() const { return {voxel >> 9, voxel & 511u}; }
-    static std::uint32_t pack(const VoxelRef& v) { return (v.leaf << 9) | v.offset; }
-    bool operator>(const FrontEntry& o) const
+/// The front: a 4-ary min-heap of 8-byte keys (time bits << 32 | voxel), voxel = leaf index
+/// << 9 | offset. Times are >= 0, so their IEEE bits order like the times and one integer
+/// comparison orders by (time, voxel), a total order: ties are resolved the same way on every
+/// run. Entries made stale by a smaller time stay in the heap and are skipped when popped.
+/// The children of node k are 4k + 1 ... 4k + 4, stored 32-byte aligned (one cache line).
+class FrontHeap {
+public:
+    FrontHeap() { grow(1024); }
+    bool empty() const { return size_ == 0; }
+    std::size_t size() const { return size_; }
+    std::uint64_t top() const { return node_[0]; }
+    static std::uint64_t key(float time, std::uint32_t voxel)
     {
-        if (time != o.time) return time > o.time;
-        if (voxel != o.voxel) return voxel > o.voxel;
-        return classIndex > o.classIndex;
+        std::uint32_t bits;
+        std::memcpy(&bits, &time, 4);
+        return (std::uint64_t(bits) << 32) | voxel;
     }
+    static float time(std::uint64_t key)
+    {
+        const std::uint32_t bits = std::uint32_t(key >> 32);
+        float t;
+        std::memcpy(&t, &bits, 4);
+        return t;
+    }
+    void push(std::uint64_t k)
+    {
+        if (size_ == capacity_) grow(capacity_ * 2);
+        std::uint64_t* a = node_;
+        std::size_t i = size_++;
+        while (i > 0) {
+            const std::size_t parent = (i - 1) >> 2;
+            if (a[parent] <= k) break;
+            a[i] = a[parent];
+            i = parent;
+        }
+        a[i] = k;
+    }
+    std::uint64_t pop()
+    {
+        std::uint64_t* a = node_;
+        const std::uint64_t top = a[0];
+        const std::uint64_t last = a[--size_];
+        const std::size_t n = size_;
+        std::size_t i = 0;
+        for (;;) {
+            const std::size_t c = 4 * i + 1;
+            if (c + 3 < n) { // all four children
+                std::size_t m = c;
+                std::uint64_t mk = a[c];
+                if (a[c + 1] < mk) m = c + 1, mk = a[c + 1];
+                if (a[c + 2] < mk) m = c + 2, mk = a[c + 2];
+                if (a[c + 3] < mk) m = c + 3, mk = a[c + 3];
+                if (last <= mk) break;
+                a[i] = mk;
+                i = m;
+            } else {
+                if (c >= n) break;
+                std::size_t m = c;
+                std::uint64_t mk = a[c];
+                for (std::size_t j = c + 1; j < n; ++j)
+                    if (a[j] < mk) m = j, mk = a[j];
+                if (last <= mk) break;
+                a[i] = mk;
+                i = m;
+                break;
+            }
+        }
+        a[i] = last;
+        return top;
+    }
+
+private:
+    void grow(std::size_t capacity)
+    {
+        // node k at storage[k + 3]: the children 4k + 1 ... 4k + 4 at 4(k + 1) ... 4(k + 1) + 3.
+        auto storage = std::unique_ptr<std::uint64_t[], Free>(
+            static_cast<std::uint64_t*>(std::aligned_alloc(64, ((capacity + 3) * 8 + 63) / 64 * 64)));
+        if (!storage) throw std::bad_alloc();
+        if (size_) std::memcpy(storage.get() + 3, node_, size_ * 8);
+        storage_ = std::move(storage);
+        node_ = storage_.get() + 3;
+        capacity_ = capacity;
+    }
+    struct Free {
+        void operator()(std::uint64_t* p) const { std::free(p); }
+    };
+    std::unique_ptr<std::uint64_t[], Free> storage_;
+    std::uint64_t* node_ = nullptr;
+    std::size_t size_ = 0, capacity_ = 0;
+};
+
+/// The front queue: the entries (FrontHeap keys) by bucket, a bucket being the time's IEEE
+/// bits >> kShift (2^(23 - kShift) buckets per octave, monotone in the key). The bucket being
+/// served is a sorted run; an entry pushed into it or an earlier bucket goes to a small
+/// FrontHeap beside it; the entries of the next kWindow buckets are appended, unordered, to
+/// their bucket; those beyond go to a far list that is redistributed when the window is used
+/// up. The run and the heap hold the smallest entries, so pop() returns the smallest key,
+/// exactly as one heap over all entries would, while most entries are only appended and
+/// sorted in small batches. When a bucket becomes the run, its stale entries (Probe::live
+/// false: the voxel is frozen or has a smaller time now) are dropped, their state fetched
+/// kAhead entries ahead; while the run is popped, Probe::prefetch fetches the neighbourhood
+/// of the voxel kAhead places ahead.
+template <typename Probe>
+class FrontQueue {
+public:
+    static constexpr int kShift = 12;
+    static constexpr std::uint32_t kWindow = 4096;
+    static constexpr std::size_t kAhead = 16;
+
+    explicit FrontQueue(Probe probe) : window_(kWindow), probe_(probe) {}
+    bool empty() const { return size_ == 0; }
+    std::size_t size() const { return size_; }
+
+    void push(std::uint64_t key)
+    {
+        ++size_;
+        const std::uint32_t b = bucketOf(key);
+        if (b <= current_) heap_.push(key);
+        else if (b < limit_) window_[b & (kWindow - 1)].push_back(key);
+        else far_.push_back(key);
+    }
+
+    /// The smallest key into \p key; false when no live entry is left.
+    bool pop(std::uint64_t& key)
+    {
+        if (next_ == run_.size() && heap_.empty() && !refill()) return false;
+        --size_;
+        if (next_ < run_.size() && (heap_.empty() || run_[next_] < heap_.top())) {
+            if (next_ + kAhead < run_.size()) probe_.prefetch(run_[next_ + kAhead]);
+            key = run_[next_++];
+        } else {
+            key = heap_.pop();
+        }
+        return true;
+    }
+
+private:
+    static std::uint32_t bucketOf(std::uint64_t key) { return std::uint32_t(key >> (32 + kShift)); }
+
+    /// Moves the live entries of \p bucket into the run (false: none).
+    bool take(std::vector<std::uint64_t>& bucket)
+    {
+        const std::size_t n = bucket.size();
+        std::size_t kept = 0;
+        for (std::size_t i = 0; i < n && i < kAhead; ++i) probe_.prefetchState(bucket[i]);
+        for (std::size_t i = 0; i < n; ++i) {
+            if (i + kAhead < n) probe_.prefetchState(bucket[i + kAhead]);
+            const std::uint64_t k = bucket[i];
+            if (probe_.live(k)) bucket[kept++] = k;
+        }
+        size_ -= n - kept;
+        bucket.resize(kept);
+        std::sort(bucket.begin(), bucket.end());
+        run_.swap(bucket);
+        bucket.clear();
+        next_ = 0;
+        for (std::size_t i = 0; i < kAhead && i < run_.size(); ++i) probe_.prefetch(run_[i]);
+        return !run_.empty();
+    }
+
+    /// Makes the next bucket with a live entry the run (false: none left).
+    bool refill()
+    {
+        for (;;) {
+            while (current_ + 1 < limit_) {
+                if (size_ == 0) return false;
+                ++current_;
+                auto& bucket = window_[current_ & (kWindow - 1)];
+                if (!bucket.empty() && take(bucket)) return true;
+            }
+            if (far_.empty()) return false;
+            // The window is used up: start a new one at the far list's smallest bucket
+            // (the queue is not empty, so the far list is not).
+            std::uint32_t base = std::numeric_limits<std::uint32_t>::max();
+            for (const std::uint64_t k : far_) base = std::min(base, bucketOf(k));
+            current_ = base - 1; // base > the old limit > 0
+            limit_ = std::uint32_t(std::min<std::uint64_t>(std::uint64_t(base) + kWindow, std::numeric_limits<std::uint32_t>::max()));
+            std::size_t kept = 0;
+            for (const std::uint64_t k : far_) {
+                const std::uint32_t b = bucketOf(k);
+                if (b < limit_) window_[b & (kWindow - 1)].push_back(k);
+                else far_[kept++] = k;
+            }
+            far_.resize(kept);
+        }
+    }
+
+    FrontHeap heap_;
+    std::vector<std::uint64_t> run_;
+    std::size_t next_ = 0;
+    std::vector<std::vector<std::uint64_t>> window_;
+    Probe probe_;
+    std::vector<std::uint64_t> far_;
+    // run_ and heap_: buckets <= current_; window_: buckets in (current_, limit_); far_: the rest
+    std::uint32_t current_ = 0, limit_ = kWindow;
+    std::size_t size_ = 0;
 };
 
 std::string classList(const std::vector<SegmentClass>& classes)
@@ -194,6 +523,7 @@ std::string rangeText(const SegmentClass& c)
 void checkClasses(const std::vector<SegmentClass>& classes)
 {
     if (classes.empty()) throw Error("--classes", "no classes given");
+    if (classes.size() >= std::size_t(kMaxClasses)) throw Error("--classes", "too many classes");
     std::set<std::string> names;
     std::set<int> labels;
     for (const auto& c : classes) {
@@ -278,46 +608,83 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
     MarchDomain<GridT> domain(image, speed);
     const Vec3d h = voxelSizeNm(image);
 
-    std::priority_queue<FrontEntry, std::vector<FrontEntry>, std::greater<FrontEntry>> heap;
+    // The heap holds one live entry per timed voxel (the one whose time is the voxel's time;
+    // the class is the one in the voxel's label slot), so popping by (time, voxel) pops the
+    // same sequence as a heap of (time, voxel, class) entries would.
+    struct Probe {
+        MarchDomain<GridT>* domain;
+        void prefetchState(std::uint64_t key) const
+        {
+            __builtin_prefetch(&domain->blockOf(std::uint32_t(key) >> 9)->cell[key & 511u]);
+        }
+        bool live(std::uint64_t key) const
+        {
+            const MarchCell& c = domain->blockOf(std::uint32_t(key) >> 9)->cell[key & 511u];
+            return !isFrozen(c.state) && std::uint32_t(key >> 32) == FrontHeap::key(c.time, 0) >> 32;
+        }
+        void prefetch(std::uint64_t key) const { domain->prefetchNeighbourhood({std::uint32_t(key) >> 9, std::uint32_t(key) & 511u}); }
+    };
+    FrontQueue<Probe> heap(Probe{&domain});
     std::set<std::pair<std::uint32_t, std::uint32_t>> distinctSeeds;
     for (const SeedVoxel& s : seedVoxels) {
         const VoxelRef v = domain.find(s.c);
         MarchBlock& block = domain.block(v.leaf);
-        block.time[v.offset] = 0.0f;
-        block.timed.setOn(v.offset);
-        if (distinctSeeds.insert({FrontEntry::pack(v), s.classIndex}).second) heap.push({0.0f, FrontEntry::pack(v), s.classIndex});
+        const std::uint32_t packed = (v.leaf << 9) | v.offset;
+        if (!distinctSeeds.insert({packed, s.classIndex}).second) continue;
+        const std::int32_t tag = tentativeState(s.classIndex);
+        MarchCell& cell = block.cell[v.offset];
+        if (cell.state != 0) { // another class's seed: the smallest class index first
+            cell.state = std::max(cell.state, tag);
+            continue;
+        }
+        cell = {0.0f, tag};
+        heap.push(FrontHeap::key(0.0f, packed));
     }
     std::vector<std::uint64_t> distinctSeedCount(classes.size(), 0);
     for (const auto& s : distinctSeeds) ++distinctSeedCount[s.second];
+    // With the seeds of one class only, no voxel can have a frozen neighbour of another class.
+    const bool severalFronts = std::count_if(distinctSeedCount.begin(), distinctSeedCount.end(), [](std::uint64_t n) { return n > 0; }) > 1;
 
-    // The frozen class voxel of label L at v + direction d, if any: its time.
-    auto frozenTime = [&](const VoxelRef& v, int d, int L, double& t) {
+    // The frozen class voxel of label L at v + direction D, if any: its time.
+    auto frozenTime = [&](auto dir, const VoxelRef& v, int L, double& t) {
+        constexpr int D = decltype(dir)::value;
         VoxelRef n;
-        if (!domain.step(v, d, n)) return false;
+        if (!domain.template stepAny<D>(v, n)) return false;
         const MarchBlock* b = domain.blockIfAny(n.leaf);
-        if (!b || !b->frozen.isOn(n.offset) || b->label[n.offset] != L) return false;
-        t = double(b->time[n.offset]);
+        if (!b || b->cell[n.offset].state != L) return false; // a positive state is a frozen class voxel
+        t = double(b->cell[n.offset].time);
         return true;
     };
+    using D0 = std::integral_constant<int, 0>;
+    using D1 = std::integral_constant<int, 1>;
+    using D2 = std::integral_constant<int, 2>;
+    using D3 = std::integral_constant<int, 3>;
+    using D4 = std::integral_constant<int, 4>;
+    using D5 = std::integral_constant<int, 5>;
+    const double inverseH2[3] = {1.0 / (h[0] * h[0]), 1.0 / (h[1] * h[1]), 1.0 / (h[2] * h[2])};
     // The Eikonal update from the frozen class voxels of label L: per axis the smaller
     // neighbour time, then sum_i ((T - a_i) / h_i)^2 = 1 / F^2 over the axes with a_i < T.
     auto eikonal = [&](const VoxelRef& w, int L, double f) {
         std::pair<double, double> a[3]; // (neighbour time, spacing)
         int m = 0;
-        for (int axis = 0; axis < 3; ++axis) {
+        int axisOf[3];
+        auto axis = [&](auto minus, auto plus, int ax) {
             double best = std::numeric_limits<double>::infinity(), t;
-            if (frozenTime(w, 2 * axis, L, t)) best = t;
-            if (frozenTime(w, 2 * axis + 1, L, t)) best = std::min(best, t);
-            if (best < std::numeric_limits<double>::infinity()) a[m++] = {best, h[axis]};
-        }
+            if (frozenTime(minus, w, L, t)) best = t;
+            if (frozenTime(plus, w, L, t)) best = std::min(best, t);
+            if (best < std::numeric_limits<double>::infinity()) axisOf[m] = ax, a[m++] = {best, h[ax]};
+        };
+        axis(D0{}, D1{}, 0);
+        axis(D2{}, D3{}, 1);
+        axis(D4{}, D5{}, 2);
         for (int i = 1; i < m; ++i) // insertion sort of at most 3
-            for (int j = i; j > 0 && a[j] < a[j - 1]; --j) std::swap(a[j], a[j - 1]);
+            for (int j = i; j > 0 && a[j] < a[j - 1]; --j) std::swap(a[j], a[j - 1]), std::swap(axisOf[j], axisOf[j - 1]);
         const double invF2 = 1.0 / (f * f);
         double t = a[0].first + a[0].second / f;
         double sa = 0.0, sb = 0.0, sc = 0.0;
         for (int k = 0; k < m; ++k) {
             if (k > 0 && t <= a[k].first) break;
-            const double w2 = 1.0 / (a[k].second * a[k].second);
+            const double w2 = inverseH2[axisOf[k]]; // 1 / (h * h)
             sa += w2, sb += a[k].first * w2, sc += a[k].first * a[k].first * w2;
             if (k == 0) continue;
             const double disc = sb * sb - sa * (sc - invF2);
@@ -328,56 +695,77 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
     };
 
     constexpr float kMinSpeed = 1e-30f;
+    const bool eikonalUpdate = options.update == ArrivalUpdate::Eikonal;
     Progress progress("fast marching", std::size_t(image.tree().activeVoxelCount()));
     std::size_t sinceProgress = 0;
     std::vector<std::uint64_t> voxels(classes.size(), 0), boundary(classes.size(), 0);
-    while (!heap.empty()) {
-        const FrontEntry e = heap.top();
-        heap.pop();
-        if (double(e.time) > options.maxArrivalTime) break;
-        const VoxelRef ev = e.ref();
-        MarchBlock& block = domain.block(ev.leaf);
+    std::uint64_t key;
+    while (heap.pop(key)) {
+        const float time = FrontHeap::time(key);
+        if (double(time) > options.maxArrivalTime) break;
+        const VoxelRef ev{std::uint32_t(key) >> 9, std::uint32_t(key) & 511u};
+        const auto& rec = domain.record(ev.leaf);
+        MarchBlock& block = *domain.blockOf(ev.leaf);
         const std::uint32_t o = ev.offset;
-        if (block.frozen.isOn(o)) continue;   // frozen already
-        if (block.time[o] != e.time) continue; // stale: a smaller time is queued
-        const SegmentClass& k = classes[e.classIndex];
-        const double value = domain.intensity(ev);
-        bool isBoundary = !(value >= k.minIntensity && value <= k.maxIntensity);
-        for (int d = 0; d < 6 && !isBoundary; ++d) {
-            VoxelRef n;
-            if (!domain.step(ev, d, n)) continue;
-            const MarchBlock* b = domain.blockIfAny(n.leaf);
-            if (b && b->frozen.isOn(n.offset) && b->label[n.offset] > 0 && b->label[n.offset] != k.label) isBoundary = true;
+        MarchCell& cell = block.cell[o];
+        if (isFrozen(cell.state)) continue;                                          // frozen already
+        if (std::uint32_t(key >> 32) != FrontHeap::key(cell.time, 0) >> 32) continue; // stale
+        const std::uint32_t classIndex = std::uint32_t(-cell.state - 1);
+        const SegmentClass& k = classes[classIndex];
+        const int K = k.label;
+        bool isBoundary = false;
+        if (!rec.inside(k.minIntensity, k.maxIntensity)) {
+            const double value = double(rec.value[o]);
+            isBoundary = !(value >= k.minIntensity && value <= k.maxIntensity);
         }
-        block.frozen.setOn(o);
-        block.label[o] = isBoundary ? -k.label : k.label;
+        if (!isBoundary && severalFronts) {
+            auto otherClass = [&](auto dir) {
+                constexpr int D = decltype(dir)::value;
+                VoxelRef n;
+                if (!domain.template stepAny<D>(ev, n)) return false;
+                const MarchBlock* b = domain.blockIfAny(n.leaf);
+                return b && b->cell[n.offset].state > 0 && b->cell[n.offset].state != K;
+            };
+            isBoundary = otherClass(D0{}) || otherClass(D1{}) || otherClass(D2{}) || otherClass(D3{}) ||
+                         otherClass(D4{}) || otherClass(D5{});
+        }
+        cell.state = isBoundary ? kBoundary + std::int32_t(classIndex) : K;
         if (++sinceProgress == 4096) progress.advance(sinceProgress), sinceProgress = 0;
         if (isBoundary) {
-            ++boundary[e.classIndex];
+            ++boundary[classIndex];
             continue;
         }
-        ++voxels[e.classIndex];
-        const double fc = std::max(domain.speed(ev), kMinSpeed);
-        for (int d = 0; d < 6; ++d) {
+        ++voxels[classIndex];
+        const std::int32_t tag = tentativeState(classIndex);
+        auto update = [&](auto dir) {
+            constexpr int D = decltype(dir)::value;
             VoxelRef w;
-            if (!domain.step(ev, d, w)) continue;
+            if (!domain.template step<D>(ev, w)) return;
             MarchBlock& wb = domain.block(w.leaf);
-            if (wb.frozen.isOn(w.offset)) continue;
-            const double t = options.update == ArrivalUpdate::Eikonal
-                ? eikonal(w, k.label, std::max(domain.speed(w), kMinSpeed))
-                : double(e.time) + h[d / 2] / fc;
+            MarchCell& wc = wb.cell[w.offset];
+            if (isFrozen(wc.state)) return;
+            const double t = eikonalUpdate
+                ? eikonal(w, K, std::max(wb.speed[w.offset], kMinSpeed))
+                : double(time) + h[D / 2] / double(std::max(block.speed[o], kMinSpeed));
             const float tf = float(std::min(t, double(std::numeric_limits<float>::max())));
-            if (wb.timed.isOn(w.offset) && !(tf < wb.time[w.offset])) continue;
-            wb.time[w.offset] = tf;
-            wb.timed.setOn(w.offset);
-            heap.push({tf, FrontEntry::pack(w), e.classIndex});
-        }
+            if (!(tf < wc.time)) return; // +inf while unset
+            wc = {tf, tag};
+            heap.push(FrontHeap::key(tf, (w.leaf << 9) | w.offset));
+        };
+        update(D0{});
+        update(D1{});
+        update(D2{});
+        update(D3{});
+        update(D4{});
+        update(D5{});
     }
     progress.advance(sinceProgress);
 
     // The frozen voxels into the output grids (voxels left in the heap after
     // maxArrivalTime are dropped).
-    domain.writeFrozen(*result.labels, *result.arrivalTime);
+    std::vector<int> classLabels;
+    for (const auto& c : classes) classLabels.push_back(c.label);
+    domain.writeFrozen(*result.labels, *result.arrivalTime, classLabels);
 
     const double voxelVolume = h.x() * h.y() * h.z();
     for (std::size_t c = 0; c < classes.size(); ++c) {

@@ -72,8 +72,8 @@ extern template openvdb::FloatGrid::Ptr fastMarchingSpeed<openvdb::FloatGrid>(co
 
 /// Multi-seeded fast marching over the active voxels of \p image.
 ///
-/// All seeds start at arrival time 0 in their nearest voxel, in one binary heap ordered by
-/// (time, voxel, class index), the voxel ordered by its leaf's place in the image's leaf
+/// All seeds start at arrival time 0 in their nearest voxel. The front is popped in the
+/// order of (time, voxel, class), the voxel ordered by its leaf's place in the image's leaf
 /// order (a function of the image's topology only) and its offset in the leaf, so that ties
 /// are resolved the same way on every run. A popped voxel is frozen and takes the label of its front. It becomes a boundary
 /// voxel (label -L, not expanded) when its intensity is outside its class's range or when one
@@ -83,11 +83,13 @@ extern template openvdb::FloatGrid::Ptr fastMarchingSpeed<openvdb::FloatGrid>(co
 /// their times). With \p speed given it is used instead of fastMarchingSpeed(image, alpha)
 /// (it must cover the active voxels of the image).
 ///
-/// Memory follows the front: the march keeps time and label per 8^3 leaf of the image
-/// (about 4 KB, allocated when the front first reaches the leaf) plus 6 neighbour indices
-/// per leaf and the heap (12 bytes an entry); nothing of the size of the bounding box.
-/// Neighbours are found by offset arithmetic within a leaf and the leaf-neighbour table
-/// across leaf faces. The march is sequential, hence deterministic.
+/// Memory follows the front: the march keeps, per 8^3 leaf of the image that the front
+/// reaches, time and state (8 bytes a voxel) and a copy of the leaf's speeds (about 6 KB a
+/// leaf, from 2 MB chunks asked to be backed by huge pages), plus a 128-byte record per leaf
+/// (neighbour indices, value range) and the front queue (8 bytes an entry: a small heap for
+/// the entries of the current time bucket, unordered buckets for later times); nothing of
+/// the size of the bounding box. Neighbours are found by offset arithmetic within a leaf and
+/// the leaf-neighbour table across leaf faces. The march is sequential, hence deterministic.
 ///
 /// Errors (myomesh::Error): no seeds; "seed N at (x, y, z) nm is outside the volume";
 /// "seed N: unknown class 'foo' (classes: a, b, c)"; "class 'x': its intensity range [a, b]

@@ -4,7 +4,11 @@
 // speed image as raw + MetaImage for ITK's FastMarchingImageFilter
 // (tools/bench/run_segment.sh). Prints JSON.
 //
-// Usage: bench_segment [--size N] [--scale S] [--write-speed PATH.raw]
+// Usage: bench_segment [--size N] [--scale S] [--write-speed PATH.raw] [--repeat R]
+//                      [--no-em-dyad]
+// --repeat R runs the one-seed march R times and reports the best time; the "checksum"
+// fields (FNV-1a over the active labels, times and their coordinates) let two builds be
+// compared for identical results.
 #include "bench_common.h"
 
 #include "core/progress.h"
@@ -15,22 +19,64 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <fstream>
 #include <iostream>
 
 using namespace myomesh;
 using namespace myomesh::bench;
 
+namespace {
+
+/// CPU time of the calling thread.
+double threadCpuSeconds()
+{
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
+/// FNV-1a over (coord, label, time bits) of every reached voxel, in tree order.
+std::string resultChecksum(const SegmentationResult& r)
+{
+    std::uint64_t h = 1469598103934665603ull;
+    auto mix = [&h](std::uint32_t v) {
+        for (int b = 0; b < 4; ++b) h = (h ^ ((v >> (8 * b)) & 255u)) * 1099511628211ull;
+    };
+    auto tacc = r.arrivalTime->getConstAccessor();
+    for (auto it = r.labels->cbeginValueOn(); it; ++it) {
+        const openvdb::Coord c = it.getCoord();
+        float t = 0.0f;
+        const bool on = tacc.probeValue(c, t);
+        std::uint32_t bits;
+        std::memcpy(&bits, &t, 4);
+        mix(std::uint32_t(c.x())), mix(std::uint32_t(c.y())), mix(std::uint32_t(c.z()));
+        mix(std::uint32_t(*it)), mix(on ? bits : 0xffffffffu);
+    }
+    mix(std::uint32_t(r.arrivalTime->activeVoxelCount()));
+    char buffer[32];
+    std::snprintf(buffer, sizeof buffer, "%016llx", (unsigned long long)h);
+    return buffer;
+}
+
+} // namespace
+
 int main(int argc, char** argv)
 {
     int n = 256;
     double scale = 4.0;
     std::string speedPath;
+    int repeat = 1;
+    bool emDyad = true;
     for (int a = 1; a < argc; ++a) {
         if (!std::strcmp(argv[a], "--size") && a + 1 < argc) n = std::atoi(argv[++a]);
         else if (!std::strcmp(argv[a], "--scale") && a + 1 < argc) scale = std::atof(argv[++a]);
         else if (!std::strcmp(argv[a], "--write-speed") && a + 1 < argc) speedPath = argv[++a];
+        else if (!std::strcmp(argv[a], "--repeat") && a + 1 < argc) repeat = std::max(1, std::atoi(argv[++a]));
+        else if (!std::strcmp(argv[a], "--no-em-dyad")) emDyad = false;
     }
     openvdb::initialize();
     setQuiet(true);
@@ -54,15 +100,25 @@ int main(int argc, char** argv)
         }
         Seed seed{openvdb::Vec3d(n / 2, n / 2, n / 2), "object"};
         std::vector<SegmentClass> classes = {{"object", 1}};
-        const auto t0 = std::chrono::steady_clock::now();
-        SegmentationResult r = multiSeededFastMarching(*image, {seed}, classes, {}, speed.get());
-        const double s = secondsSince(t0);
+        double s = 0.0, cpu = 0.0;
+        SegmentationResult r;
+        for (int i = 0; i < repeat; ++i) {
+            const double c0 = threadCpuSeconds();
+            const auto t0 = std::chrono::steady_clock::now();
+            r = multiSeededFastMarching(*image, {seed}, classes, {}, speed.get());
+            const double si = secondsSince(t0), ci = threadCpuSeconds() - c0;
+            s = i == 0 ? si : std::min(s, si);
+            cpu = i == 0 ? ci : std::min(cpu, ci);
+        }
         out["one_seed_size"] = n;
         out["one_seed_seconds"] = s;
+        out["one_seed_repeats"] = repeat;
+        out["one_seed_main_thread_cpu_seconds"] = cpu; // less sensitive to a shared machine
         out["one_seed_reached_voxels"] = r.reachedVoxels;
         out["one_seed_voxels_per_s"] = double(r.reachedVoxels) / s;
+        out["one_seed_checksum"] = resultChecksum(r);
     }
-    {
+    if (emDyad) {
         PhantomOptions po;
         po.scale = scale;
         Phantom phantom = makeEmPhantom(po);
@@ -79,6 +135,7 @@ int main(int argc, char** argv)
         out["em_dyad_voxels_per_s"] = double(denoised->activeVoxelCount()) / s;
         out["em_dyad_peak_bytes_over_baseline"] = double(peakResidentBytes() - baseline);
         out["em_dyad_input_grid_bytes"] = double(denoised->memUsage());
+        out["em_dyad_checksum"] = resultChecksum(r.segmentation);
     }
     std::cout << out.dump(2) << std::endl;
     return 0;
