@@ -580,3 +580,54 @@ TEST(ImproveMesh, RealTTubule)
                 input.vertices.size(), mesh.vertices.size(), report.minAngleBefore, report.minAngleAfter,
                 report.maxAngleBefore, report.maxAngleAfter, meanOut, meanIn);
 }
+
+TEST(ImproveMesh, NearbySheetsDoNotIntersect)
+{
+    // Two staircase balls whose flat extreme patches face each other across a gap of 0.05
+    // voxel: the smoothing shrinks the corners, the volume restore pushes the flat patches
+    // outward, and the local normal-turn test cannot see the other ball.
+    const Vec3 c(7, 7, 7);
+    const TriangleMesh ball = staircaseMesh(14, [&](const Vec3& p) { return (p - c).norm() < 6; });
+    TriangleMesh input = ball, other = ball;
+    for (Vec3& p : other.vertices) p[0] += 12.05;
+    appendMesh(input, other);
+    ASSERT_EQ(findSelfIntersections(input).size(), 0u);
+    ImproveOptions options;
+    options.minIterations = 5;
+
+    // Without the guard the two balls are pushed into each other (the bug).
+    TriangleMesh unguarded = input;
+    ImproveOptions off = options;
+    off.repairSelfIntersections = false;
+    const ImproveReport bad = improveMesh(unguarded, off);
+    EXPECT_GT(bad.selfIntersections, 0u);
+
+    TriangleMesh mesh = input;
+    const ImproveReport report = improveMesh(mesh, options);
+    EXPECT_EQ(report.selfIntersectionsBefore, 0u);
+    EXPECT_EQ(report.selfIntersections, 0u);
+    EXPECT_EQ(findSelfIntersections(mesh).size(), 0u);
+    EXPECT_GT(report.intersectionRepairs + report.intersectionRollbacks, 0u);
+    EXPECT_GT(report.verticesReverted + report.intersectionRollbacks, 0u);
+    EXPECT_TRUE(report.targetMet);
+    EXPECT_GE(report.minAngleAfter, 20.0);
+    EXPECT_NEAR(enclosedVolume(mesh), enclosedVolume(input), 0.005 * enclosedVolume(input));
+    std::printf("nearby balls: %zu pairs unguarded; guarded %zu repaired, %zu vertices reverted, %zu rollbacks, "
+                "min angle %.1f\n",
+                bad.selfIntersections, report.intersectionRepairs, report.verticesReverted,
+                report.intersectionRollbacks, report.minAngleAfter);
+
+    // Deterministic with the repairs as well.
+    TriangleMesh one = input, two = input;
+    {
+        tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 1);
+        improveMesh(one, options);
+    }
+    {
+        tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 2);
+        improveMesh(two, options);
+    }
+    ASSERT_EQ(one.triangles, two.triangles);
+    ASSERT_EQ(one.vertices.size(), two.vertices.size());
+    EXPECT_EQ(std::memcmp(one.vertices.data(), two.vertices.data(), one.vertices.size() * sizeof(Vec3)), 0);
+}

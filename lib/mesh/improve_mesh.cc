@@ -154,6 +154,7 @@ public:
     {
         scale_ = {options.targetMinAngleDeg * kDeg, options.targetMaxAngleDeg * kDeg};
         mesh_.add_property(marker_);
+        mesh_.add_property(prev_);
         std::vector<VH> handle(input.vertices.size());
         std::vector<char> used(input.vertices.size(), 0);
         for (const Triangle& t : input.triangles) used[t[0]] = used[t[1]] = used[t[2]] = 1;
@@ -183,6 +184,16 @@ private:
     void restoreVolume(double target);
     double volume() const;
     double minQuality(double* minAngle = nullptr, double* maxAngle = nullptr) const;
+    // Self-intersection guard (on pos_ / faces_, which must match mesh_).
+    std::vector<std::pair<int, int>> intersectingPairs() const;
+    void rememberPositions(std::size_t fromVertex = 0)
+    {
+        for (std::size_t i = fromVertex; i < mesh_.n_vertices(); ++i) {
+            const VH v(static_cast<int>(i));
+            mesh_.property(prev_, v) = mesh_.point(v);
+        }
+    }
+    bool repairIntersections(ImproveReport& report);
 
     bool uniformMarker(VH v) const
     {
@@ -222,6 +233,9 @@ private:
     AngleScale scale_;
     HalfEdgeMesh mesh_;
     OpenMesh::FPropHandleT<int> marker_;
+    OpenMesh::VPropHandleT<Vec3> prev_; ///< positions before the current iteration
+    HalfEdgeMesh good_;                 ///< the last state with few enough intersections
+    std::size_t allowedIntersections_ = 0, intersections_ = 0;
     // Flat arrays: rings in CCW order, triangle (v, ring[i], ring[i+1]) is a face.
     std::vector<Vec3> pos_;
     std::vector<int> ringStart_, ring_;
@@ -767,6 +781,87 @@ double Improver::minQuality(double* minAngle, double* maxAngle) const
     return acc.q;
 }
 
+std::vector<std::pair<int, int>> Improver::intersectingPairs() const
+{
+    TriangleMesh m;
+    m.vertices = pos_;
+    m.triangles.assign(faces_.begin(), faces_.end());
+    return findSelfIntersections(m);
+}
+
+/// Checks pos_ (with the current rings) for more intersecting pairs than the input had and
+/// clears them by moving the vertices of the intersecting triangles, then of growing rings
+/// around them, back to prev_. Returns false (and leaves pos_ / mesh_ untouched beyond the
+/// reverts) when 6 rounds do not clear them; the caller then rolls back to good_.
+bool Improver::repairIntersections(ImproveReport& report)
+{
+    std::vector<std::pair<int, int>> pairs = intersectingPairs();
+    if (pairs.size() <= allowedIntersections_) {
+        intersections_ = pairs.size();
+        return true;
+    }
+    const std::size_t found = pairs.size();
+    const int n = static_cast<int>(pos_.size());
+    std::vector<char> reverted(n, 0), seen(n, 0);
+    std::vector<int> layer, next, touched;
+    std::size_t count = 0;
+    for (int round = 0; round < 10; ++round) {
+        // Seeds: the vertices of every intersecting triangle, grown by \c round rings;
+        // after 4 rounds of reverts (which cannot undo a flip or collapse) damped
+        // Laplacian steps of the seeds and their rings untangle what is left.
+        const bool relax = round >= 4;
+        const int grow = relax ? 1 : round;
+        layer.clear();
+        for (const auto& [i, j] : pairs)
+            for (int t : {i, j})
+                for (int v : faces_[static_cast<std::size_t>(t)])
+                    if (!seen[v]) seen[v] = 1, layer.push_back(v), touched.push_back(v);
+        std::vector<int> all = layer;
+        for (int r = 0; r < grow; ++r) {
+            next.clear();
+            for (int v : layer)
+                for (int i = ringStart_[v]; i < ringStart_[v + 1]; ++i) {
+                    const int u = ring_[i];
+                    if (!seen[u]) seen[u] = 1, next.push_back(u), touched.push_back(u);
+                }
+            all.insert(all.end(), next.begin(), next.end());
+            layer.swap(next);
+        }
+        for (int v : touched) seen[v] = 0;
+        touched.clear();
+        if (relax) {
+            std::vector<Vec3> target(all.size());
+            for (std::size_t i = 0; i < all.size(); ++i) {
+                const int v = all[i];
+                Vec3 centroid(0, 0, 0);
+                for (int j = ringStart_[v]; j < ringStart_[v + 1]; ++j) centroid += pos_[ring_[j]];
+                target[i] = 0.5 * (pos_[v] + centroid / (ringStart_[v + 1] - ringStart_[v]));
+            }
+            for (std::size_t i = 0; i < all.size(); ++i) {
+                const int v = all[i];
+                pos_[v] = target[i];
+                if (!reverted[v]) reverted[v] = 1, ++count;
+            }
+        } else
+        for (int v : all) {
+            const Vec3 p = mesh_.property(prev_, VH(v));
+            if (!(pos_[v] == p)) {
+                pos_[v] = p;
+                if (!reverted[v]) reverted[v] = 1, ++count;
+            }
+        }
+        pairs = intersectingPairs();
+        if (pairs.size() <= allowedIntersections_) {
+            for (VH v : mesh_.vertices()) mesh_.set_point(v, pos_[v.idx()]);
+            report.intersectionRepairs += found - pairs.size();
+            report.verticesReverted += count;
+            intersections_ = pairs.size();
+            return true;
+        }
+    }
+    return false;
+}
+
 ImproveReport Improver::run()
 {
     ImproveReport report;
@@ -780,6 +875,24 @@ ImproveReport Improver::run()
     };
 
     if (o_.refine) report.edgesSplit = refinePass();
+    const bool guard = o_.repairSelfIntersections;
+    if (guard) {
+        buildRings();
+        allowedIntersections_ = intersections_ = intersectingPairs().size();
+        report.selfIntersectionsBefore = allowedIntersections_;
+        good_ = mesh_;
+    }
+    // Undoes the iteration (or final pass) when its intersections cannot be cleared.
+    auto guardStep = [&]() {
+        if (!guard || repairIntersections(report)) {
+            if (guard) good_ = mesh_;
+            return true;
+        }
+        mesh_ = good_;
+        buildRings();
+        ++report.intersectionRollbacks;
+        return false;
+    };
     double coarsenEdge = o_.coarsenEdgeLength;
     if (o_.coarsen && !(coarsenEdge > 0)) {
         double sum = 0;
@@ -789,9 +902,14 @@ ImproveReport Improver::run()
     bool coarsening = o_.coarsen;
     for (int iter = 0; iter < o_.maxIterations; ++iter) {
         if (!coarsening && iter >= o_.minIterations && minQuality() >= 1) break;
+        if (guard) rememberPositions();
         // Short for the neighbourhood first; later any needle edge the smoothing left.
         report.collapses += collapseNeedles(iter < 3 ? 0.4 : 2.0);
-        if (iter >= 3 && iter + 3 < o_.maxIterations) report.capSplits += splitCaps();
+        if (iter >= 3 && iter + 3 < o_.maxIterations) {
+            const std::size_t before = mesh_.n_vertices();
+            report.capSplits += splitCaps();
+            if (guard) rememberPositions(before); // new vertices: where they were made
+        }
         report.flips += flipPass();
         if (coarsening) {
             const std::size_t removed = coarsenPass(coarsenEdge);
@@ -804,12 +922,16 @@ ImproveReport Improver::run()
         if (o_.preserveVolume) restoreVolume(targetVolume);
         syncToMesh();
         ++report.iterations;
+        if (!guardStep()) break;
     }
     // Moves end each iteration; flips (which only raise quality) get the last word.
+    if (guard) rememberPositions();
     report.flips += flipPass();
     buildRings();
     if (o_.preserveVolume) restoreVolume(targetVolume);
     syncToMesh();
+    guardStep();
+    report.selfIntersections = intersections_;
     report.volumeAfter = volume();
     report.targetMet = minQuality(&report.minAngleAfter, &report.maxAngleAfter) >= 1;
     report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -842,7 +964,9 @@ ImproveReport improveMesh(TriangleMesh& mesh, const ImproveOptions& options)
     Improver improver(mesh, options);
     ImproveReport report = improver.run();
     improver.output(mesh, !mesh.markers.empty());
-    if (options.checkSelfIntersections) {
+    if (options.checkSelfIntersections && options.repairSelfIntersections) {
+        report.targetMet = report.targetMet && report.selfIntersections == 0; // checked by the guard
+    } else if (options.checkSelfIntersections) {
         const auto t0 = std::chrono::steady_clock::now();
         report.selfIntersections = findSelfIntersections(mesh).size();
         report.targetMet = report.targetMet && report.selfIntersections == 0;

@@ -47,6 +47,15 @@ struct ImproveOptions {
     /// Final check: count self-intersecting triangle pairs (findSelfIntersections);
     /// the target counts as met only when there are none.
     bool checkSelfIntersections = true;
+    /// Self-intersection guard: the normal-turn test above is local, so two sheets or tubes
+    /// that come close can still be pushed through each other. After every iteration (and
+    /// the final pass) the intersecting pairs are found (findSelfIntersections); where there
+    /// are more than in the input, the vertices of those triangles, then their rings, are
+    /// moved back to their positions before the iteration (flips and collapses are kept);
+    /// when that does not clear them the whole mesh goes back to its state before the
+    /// iteration and the iterations stop. The result never has more self-intersecting
+    /// pairs than the input. Costs one BVH check per iteration.
+    bool repairSelfIntersections = true;
 
     std::string subject = "mesh"; ///< named in error messages (the file name)
 };
@@ -63,6 +72,10 @@ struct ImproveReport {
     double minAngleBefore = 0, maxAngleBefore = 0; ///< degrees
     double minAngleAfter = 0, maxAngleAfter = 0;   ///< degrees
     std::size_t selfIntersections = 0; ///< pairs after improvement (when checked)
+    std::size_t selfIntersectionsBefore = 0; ///< pairs in the input (when repairing)
+    std::size_t intersectionRepairs = 0;  ///< new intersecting pairs cleared by local reverts
+    std::size_t verticesReverted = 0;     ///< vertices moved back by those reverts
+    std::size_t intersectionRollbacks = 0; ///< whole iterations undone (local reverts failed)
     double seconds = 0;
     bool targetMet = false; ///< every angle within [targetMinAngleDeg, targetMaxAngleDeg], no self-intersections
 };
