@@ -182,6 +182,9 @@ TEST(Tetmesh, TorusInSphereRegionVolumes)
     EXPECT_NEAR(regionVolume(report, 1), outer - torus, 1e-9 * outer);
     expectFacesOn(mesh, 2, o.surfaces[0].mesh);
     expectFacesOn(mesh, 1, bound);
+    // The default quality: no dihedral angle below 5 degrees (TetGen -q2/5 -o/150, then smoothing;
+    // TetGen's -q2 alone leaves about 2.8 degrees on the test below).
+    EXPECT_GE(report.minDihedralDeg, 5.0);
     // Every torus face vertex is on the tube: distance r from the core circle (polygon
     // vertices exactly, Steiner points inside the flat facets a little less).
     for (std::size_t k = 0; k < mesh.faces.size(); ++k) {
@@ -193,6 +196,77 @@ TEST(Tetmesh, TorusInSphereRegionVolumes)
             ASSERT_GE(d, r * 0.99);
         }
     }
+}
+
+TEST(Tetmesh, DefaultsReachFiveDegreeDihedrals)
+{
+    // Phantom-like: a thin tube (a T-tubule, left empty) beside a sphere (a jSR sheet) in
+    // the bounding sphere, with the default switches and sliver smoothing.
+    TetrahedralizeOptions o;
+    o.surfaces.push_back(surface(torusMesh({0, 0, 0}, 1000, 250, 96, 24), "tubule", SurfaceInterior::Hole));
+    o.surfaces.push_back(surface(sphereMesh({0, 0, 0}, 400, 3), "sheet"));
+    const TetgenPlc plc = buildTetgenPlc(o);
+    EXPECT_EQ(tetgenSwitches(o, plc), "pzAQq2/5o/150");
+    TetMeshReport report;
+    const TetMesh mesh = tetrahedralizeSurfaces(o, &report);
+    EXPECT_GE(report.minDihedralDeg, 5.0);
+    EXPECT_LT(report.maxDihedralDeg, 180.0);
+    const double torus = enclosedVolume(o.surfaces[0].mesh), sheet = enclosedVolume(o.surfaces[1].mesh);
+    const double outer = enclosedVolume(expectedBoundSphere(o.surfaces, 2.0, 3));
+    EXPECT_NEAR(regionVolume(report, 3), sheet, 1e-9 * sheet);
+    EXPECT_NEAR(report.volume, outer - torus, 1e-9 * outer);
+    expectFacesOn(mesh, 2, o.surfaces[0].mesh);
+    expectFacesOn(mesh, 3, o.surfaces[1].mesh);
+    // The report is computed from the mesh returned.
+    EXPECT_DOUBLE_EQ(computeTetMeshReport(mesh).minDihedralDeg, report.minDihedralDeg);
+
+    // --min-dihedral 0 and no smoothing: TetGen's radius-edge refinement only.
+    o.minDihedralDeg = 0;
+    o.optMaxDihedralDeg = 0;
+    EXPECT_EQ(tetgenSwitches(o, plc), "pzAQq2");
+    o.minDihedralDeg = -1;
+    EXPECT_THROW(tetgenSwitches(o, plc), Error);
+    o.minDihedralDeg = 5;
+    o.radiusEdgeRatio = 0;
+    EXPECT_THROW(tetgenSwitches(o, plc), Error);
+}
+
+TEST(Tetmesh, SliverSmoothingMovesOnlyInteriorVertices)
+{
+    // An octahedron around a centre vertex pushed close to one face: flat tetrahedra there.
+    TetMesh mesh;
+    mesh.points = {{0.33, 0.33, 0.33}, {1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+    for (int x : {1, 2})
+        for (int y : {3, 4})
+            for (int z : {5, 6}) {
+                Tetrahedron t{0, x, y, z};
+                if (tetrahedronVolume(mesh.points[0], mesh.points[x], mesh.points[y], mesh.points[z]) < 0) std::swap(t[2], t[3]);
+                mesh.tetrahedra.push_back(t);
+            }
+    mesh.regions.assign(mesh.tetrahedra.size(), 1);
+    const TetMeshReport before = computeTetMeshReport(mesh);
+    ASSERT_LT(before.minDihedralDeg, 5.0);
+    const std::vector<Vec3> outer(mesh.points.begin() + 1, mesh.points.end());
+    const SliverSmoothing s = improveSmallDihedrals(mesh, 20.0);
+    const TetMeshReport after = computeTetMeshReport(mesh);
+    EXPECT_GT(s.below, 0u);
+    EXPECT_GE(s.moved, 1u);
+    EXPECT_EQ(s.remaining, 0u);
+    EXPECT_GE(after.minDihedralDeg, 20.0);
+    EXPECT_NEAR(after.volume, before.volume, 1e-12);
+    EXPECT_EQ(std::vector<Vec3>(mesh.points.begin() + 1, mesh.points.end()), outer); // the hull vertices stay
+    for (const Tetrahedron& t : mesh.tetrahedra)
+        EXPECT_GT(tetrahedronVolume(mesh.points[t[0]], mesh.points[t[1]], mesh.points[t[2]], mesh.points[t[3]]), 0.0);
+    // A tetrahedron alone has no interior vertex: nothing moves.
+    TetMesh one;
+    one.points = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0.5, 0.5, 0.01}};
+    one.tetrahedra = {{0, 1, 2, 3}};
+    one.regions = {1};
+    const SliverSmoothing none = improveSmallDihedrals(one, 5.0);
+    EXPECT_EQ(none.below, 1u);
+    EXPECT_EQ(none.moved, 0u);
+    EXPECT_EQ(none.remaining, 1u);
+    EXPECT_EQ(one.points[3], Vec3(0.5, 0.5, 0.01));
 }
 
 TEST(Tetmesh, HoleVersusRegionAndNesting)
@@ -287,6 +361,8 @@ TEST(Tetmesh, VolumeBoundsAndSurfacePreservation)
     EXPECT_NE(switches.find("q1.5/10"), std::string::npos) << switches;
     EXPECT_NE(switches.find("a500000000a"), std::string::npos) << switches;
     EXPECT_EQ(switches.find('Y'), std::string::npos) << switches;
+    // TetGen's flips of -o/150 can break volume bounds: not used with them.
+    EXPECT_EQ(switches.find("o/"), std::string::npos) << switches;
     const TetMesh mesh = tetrahedralizeSurfaces(o);
     std::size_t inRegion2 = 0;
     for (std::size_t t = 0; t < mesh.tetrahedra.size(); ++t) {

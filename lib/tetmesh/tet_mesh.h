@@ -42,6 +42,9 @@ struct TetMeshReport {
     std::vector<TetRegionReport> regions;       ///< ascending id
     double volume = 0;                          ///< sum of tetrahedron volumes, nm^3
     double seconds = 0;                         ///< TetGen's wall time (child process included); 0 when not meshed here
+    std::size_t smoothedBelow = 0;              ///< tetrahedra below the dihedral bound after TetGen (before smoothing)
+    std::size_t smoothedMoves = 0;              ///< vertex moves of the sliver smoothing
+    double smoothSeconds = 0;                   ///< time of the sliver smoothing
 };
 
 /// Signed volume of tetrahedron (a, b, c, d): det[b-a, c-a, d-a] / 6.
@@ -55,7 +58,8 @@ TetMeshReport computeTetMeshReport(const TetMesh& mesh);
 
 /// The `tetmesh` JSON fields of docs/cli.md: `tetrahedra`, `points`, `faces`,
 /// `min_dihedral_deg`, `max_dihedral_deg`, `volume`, `regions` [{id, tetrahedra, volume}],
-/// `dihedral_histogram`, `seconds`.
+/// `dihedral_histogram`, `seconds`, and the sliver smoothing's `smoothing`
+/// {`below_before`, `moves`, `seconds`}.
 nlohmann::json tetMeshReportJson(const TetMeshReport& report);
 
 } // namespace myomesh

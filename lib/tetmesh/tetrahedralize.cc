@@ -25,6 +25,7 @@
 #include <map>
 #include <new>
 #include <numeric>
+#include <set>
 #include <sstream>
 #include <thread>
 #include <unordered_map>
@@ -112,7 +113,190 @@ nlohmann::json tetMeshReportJson(const TetMeshReport& report)
     j["regions"] = regions;
     j["dihedral_histogram"] = report.dihedralHistogram;
     j["seconds"] = report.seconds;
+    j["smoothing"] = {{"below_before", report.smoothedBelow}, {"moves", report.smoothedMoves}, {"seconds", report.smoothSeconds}};
     return j;
+}
+
+// ---------------------------------------------------------------------------------------
+// Sliver smoothing
+
+namespace {
+
+double minDihedralDeg(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d)
+{
+    const auto angles = dihedralAngles(a, b, c, d);
+    return *std::min_element(angles.begin(), angles.end()) * (180.0 / M_PI);
+}
+
+/// The limits a vertex move must keep in its star.
+struct StarLimits {
+    double maxVolume = 0, maxDihedralDeg = 180;
+};
+
+StarLimits starLimits(const TetMesh& mesh, const std::vector<int>& star)
+{
+    StarLimits l;
+    l.maxDihedralDeg = 0;
+    for (int t : star) {
+        const Tetrahedron& q = mesh.tetrahedra[t];
+        const Vec3 &a = mesh.points[q[0]], &b = mesh.points[q[1]], &c = mesh.points[q[2]], &d = mesh.points[q[3]];
+        l.maxVolume = std::max(l.maxVolume, tetrahedronVolume(a, b, c, d));
+        const auto angles = dihedralAngles(a, b, c, d);
+        l.maxDihedralDeg = std::max(l.maxDihedralDeg, *std::max_element(angles.begin(), angles.end()) * (180.0 / M_PI));
+    }
+    return l;
+}
+
+/// The smallest dihedral angle of the tetrahedra in \p star with vertex \p v at \p p;
+/// -1 when one of them is not positive, is larger than the star's largest was (so volume
+/// bounds that held still hold) or has a larger dihedral angle than the star had.
+double starQuality(const TetMesh& mesh, const std::vector<int>& star, int v, const Vec3& p, const StarLimits& limits)
+{
+    double q = 180.0;
+    for (int t : star) {
+        Vec3 x[4];
+        for (int k = 0; k < 4; ++k) {
+            const int w = mesh.tetrahedra[t][k];
+            x[k] = w == v ? p : mesh.points[w];
+        }
+        // Relative to the edge lengths, so flat tetrahedra are rejected whatever the scale.
+        const double l = std::max({(x[1] - x[0]).sqrnorm(), (x[2] - x[0]).sqrnorm(), (x[3] - x[0]).sqrnorm()});
+        const double volume = tetrahedronVolume(x[0], x[1], x[2], x[3]);
+        if (!(volume > 1e-12 * l * std::sqrt(l)) || volume > limits.maxVolume) return -1.0;
+        const auto angles = dihedralAngles(x[0], x[1], x[2], x[3]);
+        if (*std::max_element(angles.begin(), angles.end()) * (180.0 / M_PI) > limits.maxDihedralDeg) return -1.0;
+        q = std::min(q, *std::min_element(angles.begin(), angles.end()) * (180.0 / M_PI));
+    }
+    return q;
+}
+
+/// True when the faces opposite \p v in its star form a closed surface (every edge in two
+/// of them) and the star lies in one region: v is an interior vertex that may move.
+bool movable(const TetMesh& mesh, const std::vector<int>& star, int v)
+{
+    std::map<std::pair<int, int>, int> edges;
+    const int region = mesh.regions[star[0]];
+    for (int t : star) {
+        if (mesh.regions[t] != region) return false;
+        int link[3], n = 0;
+        for (int w : mesh.tetrahedra[t])
+            if (w != v) link[n++] = w;
+        if (n != 3) return false;
+        for (int e = 0; e < 3; ++e) {
+            const int a = link[e], b = link[(e + 1) % 3];
+            ++edges[{std::min(a, b), std::max(a, b)}];
+        }
+    }
+    for (const auto& [edge, count] : edges)
+        if (count != 2) return false;
+    return true;
+}
+
+} // namespace
+
+SliverSmoothing improveSmallDihedrals(TetMesh& mesh, double targetDeg)
+{
+    const auto start = std::chrono::steady_clock::now();
+    SliverSmoothing result;
+    if (targetDeg <= 0 || mesh.tetrahedra.empty()) return result;
+    std::vector<int> bad;
+    double meshMaxDeg = 0; // no move makes an angle larger than the mesh's largest
+    for (std::size_t t = 0; t < mesh.tetrahedra.size(); ++t) {
+        const Tetrahedron& q = mesh.tetrahedra[t];
+        const auto angles = dihedralAngles(mesh.points[q[0]], mesh.points[q[1]], mesh.points[q[2]], mesh.points[q[3]]);
+        meshMaxDeg = std::max(meshMaxDeg, *std::max_element(angles.begin(), angles.end()) * (180.0 / M_PI));
+        if (*std::min_element(angles.begin(), angles.end()) * (180.0 / M_PI) < targetDeg) bad.push_back(static_cast<int>(t));
+    }
+    result.below = bad.size();
+    if (bad.empty()) {
+        result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        return result;
+    }
+
+    // Vertex -> tetrahedra, for the vertices of the bad tetrahedra only (one pass each time).
+    std::unordered_map<int, std::vector<int>> stars;
+    auto addStars = [&](const std::vector<int>& tets) {
+        std::unordered_map<int, std::vector<int>> fresh;
+        for (int t : tets)
+            for (int v : mesh.tetrahedra[t])
+                if (!stars.count(v)) fresh[v];
+        if (fresh.empty()) return;
+        for (std::size_t t = 0; t < mesh.tetrahedra.size(); ++t)
+            for (int v : mesh.tetrahedra[t]) {
+                auto it = fresh.find(v);
+                if (it != fresh.end()) it->second.push_back(static_cast<int>(t));
+            }
+        for (auto& [v, star] : fresh) stars.emplace(v, std::move(star));
+    };
+    addStars(bad);
+    std::unordered_map<int, bool> canMove;
+    auto isMovable = [&](int v) {
+        auto it = canMove.find(v);
+        if (it == canMove.end()) it = canMove.emplace(v, movable(mesh, stars[v], v)).first;
+        return it->second;
+    };
+    // Search directions: a cube's 6 face and 8 corner directions, normalized.
+    std::vector<Vec3> directions;
+    for (int x = -1; x <= 1; ++x)
+        for (int y = -1; y <= 1; ++y)
+            for (int z = -1; z <= 1; ++z)
+                if (std::abs(x) + std::abs(y) + std::abs(z) == 1 || (x && y && z)) directions.push_back(Vec3(x, y, z).normalized());
+
+    auto badNow = [&](int t) {
+        const Tetrahedron& q = mesh.tetrahedra[t];
+        return minDihedralDeg(mesh.points[q[0]], mesh.points[q[1]], mesh.points[q[2]], mesh.points[q[3]]) < targetDeg;
+    };
+    for (int round = 0; round < 3 && !bad.empty(); ++round) {
+        std::set<int> done; // each vertex once a round
+        for (int t : bad) {
+            if (!badNow(t)) continue;
+            for (int v : mesh.tetrahedra[t]) {
+                if (!badNow(t)) break;
+                if (!isMovable(v) || !done.insert(v).second) continue;
+                const std::vector<int>& star = stars[v];
+                Vec3 p = mesh.points[v];
+                StarLimits limits = starLimits(mesh, star);
+                limits.maxDihedralDeg = std::max(limits.maxDihedralDeg, meshMaxDeg);
+                double best = starQuality(mesh, star, v, p, limits);
+                double shortest = std::numeric_limits<double>::infinity();
+                for (int u : star)
+                    for (int w : mesh.tetrahedra[u])
+                        if (w != v) shortest = std::min(shortest, (mesh.points[w] - p).norm());
+                // Pattern search: the best of the 14 steps, halving the step when none helps
+                // (a bounded effort per vertex: many slivers are asked for at large targets).
+                double step = 0.25 * shortest;
+                for (int evaluations = 0; step > shortest / 64 && evaluations < 210;) {
+                    Vec3 bestP = p;
+                    double bestQ = best;
+                    for (const Vec3& d : directions) {
+                        const Vec3 candidate = p + d * step;
+                        const double q = starQuality(mesh, star, v, candidate, limits);
+                        ++evaluations;
+                        if (q > bestQ) { bestQ = q; bestP = candidate; }
+                    }
+                    if (bestQ > best) { best = bestQ; p = bestP; }
+                    else step *= 0.5;
+                }
+                if (p != mesh.points[v]) {
+                    mesh.points[v] = p;
+                    ++result.moved;
+                }
+            }
+        }
+        // Tetrahedra of moved stars may now be below the target (never below their star's old minimum).
+        std::vector<int> next;
+        std::set<int> seen;
+        for (int t : bad)
+            for (int v : mesh.tetrahedra[t])
+                for (int u : stars[v])
+                    if (seen.insert(u).second && badNow(u)) next.push_back(u);
+        if (next.size() >= bad.size() && round > 0) { bad = std::move(next); break; }
+        bad = std::move(next);
+        addStars(bad);
+    }
+    result.remaining = bad.size(); // only tetrahedra of moved stars changed
+    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return result;
 }
 
 // ---------------------------------------------------------------------------------------
@@ -353,6 +537,10 @@ std::string tetgenSwitches(const TetrahedralizeOptions& options, const TetgenPlc
         return std::string(buffer);
     };
     std::string s = "pzAQ";
+    if (options.minDihedralDeg < 0 || options.minDihedralDeg >= 70.5)
+        throw Error("--min-dihedral", "must be between 0 and 70.5 degrees (a regular tetrahedron's angle)");
+    if (options.optMaxDihedralDeg < 0 || options.optMaxDihedralDeg >= 180)
+        throw Error("--opt-max-dihedral", "must be between 0 and 180 degrees");
     if (options.radiusEdgeRatio > 0) {
         s += "q" + number(options.radiusEdgeRatio);
         if (options.minDihedralDeg > 0) s += "/" + number(options.minDihedralDeg);
@@ -360,6 +548,11 @@ std::string tetgenSwitches(const TetrahedralizeOptions& options, const TetgenPlc
         throw Error("--min-dihedral", "needs quality refinement (a radius-edge ratio > 0)");
     }
     if (options.maxVolume < 0) throw Error("--max-volume", "must be positive");
+    const bool volumeBounds = options.maxVolume > 0 ||
+        std::any_of(plc.regions.begin(), plc.regions.end(), [](const TetgenPlc::Region& r) { return r.maxVolume > 0; });
+    // TetGen 1.5's optimization flips ignore volume bounds; with a lower target they flip
+    // more and can leave tetrahedra above the bound, so -o/ only without volume bounds.
+    if (options.optMaxDihedralDeg > 0 && !volumeBounds) s += "o/" + number(options.optMaxDihedralDeg);
     if (options.maxVolume > 0) s += "a" + number(options.maxVolume);
     if (std::any_of(plc.regions.begin(), plc.regions.end(), [](const TetgenPlc::Region& r) { return r.maxVolume > 0; }))
         s += "a";
@@ -708,9 +901,14 @@ TetMesh tetrahedralizeSurfaces(const TetrahedralizeOptions& options, TetMeshRepo
     double seconds = 0;
     TetMesh mesh = runTetgen(plc, switches, options.timeLimitSeconds, options.subject, options.childFault, &seconds);
     if (mesh.tetrahedra.empty()) throw Error(options.subject, "TetGen produced no tetrahedra");
+    SliverSmoothing smoothing;
+    if (options.smoothSlivers) smoothing = improveSmallDihedrals(mesh, options.minDihedralDeg);
     if (report) {
         *report = computeTetMeshReport(mesh);
         report->seconds = seconds;
+        report->smoothedBelow = smoothing.below;
+        report->smoothedMoves = smoothing.moved;
+        report->smoothSeconds = smoothing.seconds;
     }
     return mesh;
 }

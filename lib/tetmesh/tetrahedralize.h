@@ -45,7 +45,17 @@ struct TetrahedralizeOptions {
     double boundMaxVolume = 0; ///< nm^3, 0: the global bound only
 
     double radiusEdgeRatio = 2.0; ///< -q bound on circumradius / shortest edge; 0: no quality refinement
-    double minDihedralDeg = 0;    ///< -q.../D lower bound on dihedral angles (needs radiusEdgeRatio > 0)
+    /// Lower bound on dihedral angles, degrees: TetGen's -q.../D (needs radiusEdgeRatio > 0),
+    /// then the target of the sliver smoothing below. 0: neither.
+    double minDihedralDeg = 5.0;
+    /// -o/D: TetGen's mesh optimization flips away dihedral angles above this (degrees);
+    /// 0 leaves TetGen's own 165. Slivers have a large angle too, so 150 removes most of them.
+    /// Not passed with volume bounds (TetGen's flips ignore them and would break them).
+    double optMaxDihedralDeg = 150.0;
+    /// After TetGen: move interior vertices of the tetrahedra still below minDihedralDeg
+    /// (TetGen's bound is not guaranteed near the surfaces) to raise the smallest dihedral
+    /// angle of their star; vertices on the surfaces and the bound never move.
+    bool smoothSlivers = true;
     double maxVolume = 0;         ///< -a global bound on tetrahedron volume, nm^3; 0: none
     bool preserveSurface = false; ///< -Y: no Steiner points on the input surfaces (volume and quality bounds may then be missed next to them)
     double timeLimitSeconds = 0;  ///< TetGen is killed after this; 0: no limit
@@ -79,7 +89,7 @@ struct TetgenPlc {
 TetgenPlc buildTetgenPlc(const TetrahedralizeOptions& options);
 
 /// TetGen's switches for \p options: p (PLC), z (zero-based), A (region attributes),
-/// q ratio/dihedral, a (global and per region), Y, Q (quiet).
+/// q ratio/dihedral, o/max dihedral, a (global and per region), Y, Q (quiet).
 std::string tetgenSwitches(const TetrahedralizeOptions& options, const TetgenPlc& plc);
 
 /// Runs TetGen on \p plc with \p switches in a child process; kills it after
@@ -88,7 +98,26 @@ std::string tetgenSwitches(const TetrahedralizeOptions& options, const TetgenPlc
 TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double timeLimitSeconds,
                   const std::string& subject, ChildFault fault = ChildFault::None, double* seconds = nullptr);
 
-/// The whole step: buildTetgenPlc, tetgenSwitches, runTetgen; fills \p report when given.
+/// What improveSmallDihedrals did.
+struct SliverSmoothing {
+    std::size_t below = 0;     ///< tetrahedra with a dihedral angle below the target, before
+    std::size_t moved = 0;     ///< vertex moves made
+    std::size_t remaining = 0; ///< tetrahedra still below the target
+    double seconds = 0;
+};
+
+/// Raises the smallest dihedral angles of \p mesh towards \p targetDeg: every vertex of a
+/// tetrahedron below the target whose star is a closed ball in one region (so not on a
+/// surface, the bound or a region boundary) is moved, by a pattern search, to where the
+/// smallest dihedral angle of its star is largest, keeping every tetrahedron positive, no
+/// larger than the star's largest (so volume bounds that held still hold) and without a
+/// dihedral angle above the mesh's largest (which never grows).
+/// Region volumes, faces and markers are unchanged; no tetrahedron of a star gets a
+/// dihedral angle smaller than the star had before.
+SliverSmoothing improveSmallDihedrals(TetMesh& mesh, double targetDeg);
+
+/// The whole step: buildTetgenPlc, tetgenSwitches, runTetgen, improveSmallDihedrals (when
+/// options.smoothSlivers and minDihedralDeg > 0); fills \p report when given.
 TetMesh tetrahedralizeSurfaces(const TetrahedralizeOptions& options, TetMeshReport* report = nullptr);
 
 /// Generalized winding number of \p mesh at \p p (about +-1 inside a closed surface, 0 outside).

@@ -7,7 +7,9 @@
 # MIN_DIHEDRAL (default 12).
 # Rows: "tetgen core" is TetGen's work alone: our forked child (TetGen, result through a
 # pipe) against the program with -NEF (no output files); "whole run" is reading, checks,
-# meshing and writing .node/.ele/.face against the program writing the same set.
+# meshing and writing .node/.ele/.face against the program writing the same set. The
+# whole run includes myomesh's sliver smoothing after TetGen (tetmesh's `smoothing` in the
+# JSON; the program has none); "tetgen core" does not.
 set -euo pipefail
 
 build=${1:-build}
@@ -52,7 +54,7 @@ ours_core=() ours_whole=() theirs_core=() theirs_whole=()
 for ((k = 0; k < repeats; ++k)); do
     t0=$(now)
     "$myomesh" tetmesh "$work/torus.off" -o "$work/ours.node" --bound-sphere 2 --bound-subdivisions 4 \
-        --max-volume "$max_volume" --min-dihedral "$min_dihedral" --write-poly "$work/plc.poly" --json --quiet >"$work/ours.json"
+        --max-volume "$max_volume" --min-dihedral "$min_dihedral" --no-smoothing --write-poly "$work/plc.poly" --json --quiet >"$work/ours.json"
     t1=$(now)
     ours_whole+=("$(echo "$t1 - $t0" | bc -l)")
     ours_core+=("$("$python" -c 'import json,sys; print(json.load(open(sys.argv[1]))["seconds"])' "$work/ours.json")")

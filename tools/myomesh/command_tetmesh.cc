@@ -129,7 +129,7 @@ Command addTetmeshCommand(CLI::App& app, CommonFlags& flags)
                     "Lower bound on dihedral angles (degrees): TetGen's -q ratio/D, then sliver smoothing of the tetrahedra still below it (0: neither)")
         ->capture_default_str();
     sub->add_option("--opt-max-dihedral", a->optMaxDihedral,
-                    "TetGen's mesh optimization (-o/D) flips away dihedral angles above this (degrees; 0: TetGen's 165)")
+                    "TetGen's mesh optimization (-o/D) flips away dihedral angles above this (degrees; 0: TetGen's 165; not used with volume bounds)")
         ->capture_default_str();
     sub->add_flag("--no-smoothing", a->noSmoothing, "No sliver smoothing after TetGen (TetGen's mesh as it is)");
     sub->add_option("--radius-edge", a->radiusEdge, "Upper bound on radius-edge ratio (0: no quality refinement)")->capture_default_str();
