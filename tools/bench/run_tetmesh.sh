@@ -7,9 +7,8 @@
 # MIN_DIHEDRAL (default 12).
 # Rows: "tetgen core" is TetGen's work alone: our forked child (TetGen, result through a
 # pipe) against the program with -NEF (no output files); "whole run" is reading, checks,
-# meshing and writing .node/.ele/.face against the program writing the same set. The
-# whole run includes myomesh's sliver smoothing after TetGen (tetmesh's `smoothing` in the
-# JSON; the program has none); "tetgen core" does not.
+# meshing and writing .node/.ele/.face against the program writing the same set. Both do the
+# same work: myomesh runs with --no-smoothing (the program has no sliver-smoothing pass).
 set -euo pipefail
 
 build=${1:-build}
