@@ -4,6 +4,7 @@
 #include "phantom/em_geometry.h"
 #include "phantom/phantom.h"
 
+#include "core/error.h"
 #include "core/progress.h"
 #include "core/volume.h"
 #include "io/vdb.h"
@@ -28,13 +29,13 @@ using openvdb::Vec3d;
 
 const Phantom& emPhantom()
 {
-    static const Phantom phantom = makeEmPhantom({1, 1.0});
+    static const Phantom phantom = makeEmPhantom({1, 1.0, {}});
     return phantom;
 }
 
 const Phantom& lmPhantom()
 {
-    static const Phantom phantom = makeLmPhantom({1, 1.0});
+    static const Phantom phantom = makeLmPhantom({1, 1.0, {}});
     return phantom;
 }
 
@@ -108,14 +109,14 @@ TEST(EmPhantom, SameSeedSameImagesWhateverTheThreadCount)
     const Phantom& reference = emPhantom();
     Phantom serial;
     tbb::task_arena oneThread(1);
-    oneThread.execute([&] { serial = makeEmPhantom({1, 1.0}); });
+    oneThread.execute([&] { serial = makeEmPhantom({1, 1.0, {}}); });
     EXPECT_EQ(floats(*serial.image), floats(*reference.image)); // bitwise
     EXPECT_EQ(floats(*serial.cleanImage), floats(*reference.cleanImage));
     Coord dims;
     EXPECT_EQ(labelsOf(serial, dims), labelsOf(reference, dims));
     EXPECT_EQ(serial.truth, reference.truth);
 
-    const Phantom other = makeEmPhantom({2, 1.0});
+    const Phantom other = makeEmPhantom({2, 1.0, {}});
     const std::vector<float> a = floats(*reference.image), b = floats(*other.image);
     std::size_t differing = 0;
     for (std::size_t n = 0; n < a.size(); ++n) differing += a[n] != b[n];
@@ -147,7 +148,7 @@ TEST(EmPhantom, LabelVolumesMatchTheExactVolumes)
     EXPECT_LT(coarse.at("ttubule"), 0.02);
     EXPECT_LT(coarse.at("jsr"), 0.02);
     EXPECT_LT(coarse.at("sr_island"), 0.10);
-    const auto fine = labelVolumeErrors(makeEmPhantom({1, 2.0}));
+    const auto fine = labelVolumeErrors(makeEmPhantom({1, 2.0, {}}));
     EXPECT_LT(fine.at("ttubule"), 0.01);
     EXPECT_LT(fine.at("jsr"), 0.01);
     EXPECT_LT(fine.at("sr_island"), 0.05);
@@ -424,10 +425,10 @@ TEST(LmPhantom, DeterministicAndTubesBright)
     const Phantom& reference = lmPhantom();
     Phantom serial;
     tbb::task_arena oneThread(1);
-    oneThread.execute([&] { serial = makeLmPhantom({1, 1.0}); });
+    oneThread.execute([&] { serial = makeLmPhantom({1, 1.0, {}}); });
     EXPECT_EQ(floats(*serial.image), floats(*reference.image));
     EXPECT_EQ(serial.truth, reference.truth);
-    const Phantom other = makeLmPhantom({5, 1.0});
+    const Phantom other = makeLmPhantom({5, 1.0, {}});
     EXPECT_NE(floats(*other.image), floats(*reference.image));
     EXPECT_NE(other.truth["segments"], reference.truth["segments"]);
 
@@ -441,7 +442,7 @@ TEST(LmPhantom, DeterministicAndTubesBright)
     std::cout << "  lm mean image: tubes " << inside / nIn << ", background " << outside / nOut << "\n";
     EXPECT_GT(inside / nIn, outside / nOut + 0.1);
     // Scale extends x only.
-    const Phantom longer = makeLmPhantom({1, 2.0});
+    const Phantom longer = makeLmPhantom({1, 2.0, {}});
     EXPECT_EQ(longer.truth["dims"], nlohmann::json({306, 102, 51}));
     EXPECT_GT(longer.truth["z_disks_x_nm"].size(), reference.truth["z_disks_x_nm"].size());
 }
@@ -484,15 +485,30 @@ void expectPhantomFiles(const Phantom& phantom, const std::string& imageName)
 TEST(WritePhantom, WritesTheContractFiles)
 {
     setQuiet(true); // no progress lines from the writers
-    expectPhantomFiles(makeEmPhantom({3, 0.5}), "image.mrc");
-    expectPhantomFiles(makeLmPhantom({3, 0.5}), "image.tif");
+    expectPhantomFiles(makeEmPhantom({3, 0.5, {}}), "image.mrc");
+    expectPhantomFiles(makeLmPhantom({3, 0.5, {}}), "image.tif");
 }
 
 TEST(WritePhantom, RejectsBadScale)
 {
-    EXPECT_THROW(makeEmPhantom({1, 0.0}), std::runtime_error);
-    EXPECT_THROW(makeEmPhantom({1, -1.0}), std::runtime_error);
-    EXPECT_THROW(makeLmPhantom({1, std::nan("")}), std::runtime_error);
+    EXPECT_THROW(makeEmPhantom({1, 0.0, {}}), std::runtime_error);
+    EXPECT_THROW(makeEmPhantom({1, -1.0, {}}), std::runtime_error);
+    EXPECT_THROW(makeLmPhantom({1, std::nan(""), {}}), std::runtime_error);
+}
+
+} // namespace
+
+namespace {
+
+TEST(LmPhantom, DimsSetTheStackSize)
+{
+    using namespace myomesh;
+    const Phantom p = makeLmPhantom({1, 1.0, {64, 40, 24}});
+    EXPECT_EQ(p.truth["dims"], nlohmann::json({64, 40, 24}));
+    const openvdb::CoordBBox box = volumeIndexBox(*p.image);
+    EXPECT_EQ(box.dim(), openvdb::Coord(64, 40, 24));
+    EXPECT_THROW(makeLmPhantom({1, 1.0, {64, 40}}), Error);
+    EXPECT_THROW(makeLmPhantom({1, 1.0, {4, 40, 24}}), Error);
 }
 
 } // namespace
