@@ -16,7 +16,7 @@ const std::vector<std::string>& pipelineCommands()
 {
     static const std::vector<std::string> commands = {"enhance", "bilateral", "diffuse", "preprocess", "seeds", "segment",
                                                       "skeleton", "pack",     "density", "surface",    "improve", "quality",
-                                                      "tetmesh",  "convert"};
+                                                      "tetmesh",  "convert", "voxelize"};
     return commands;
 }
 

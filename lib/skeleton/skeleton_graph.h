@@ -47,7 +47,7 @@ struct SkeletonBranch {
     std::vector<openvdb::Vec3d> pointsNm;   ///< node0 position, the path voxel centres, node1 position
     std::vector<openvdb::Vec3d> smoothedNm; ///< pointsNm smoothed along the path (ends pinned)
     std::vector<double> radiiNm;            ///< local mask radius per point of pointsNm (empty without a mask)
-    double lengthNm = 0.0;           ///< length of the smoothed polyline
+    double lengthNm = 0.0;           ///< length of the voxel path simplified within lengthToleranceVoxels (see above)
     double voxelPathLengthNm = 0.0;  ///< length of the raw polyline (sum of 26-edge lengths)
     double euclideanLengthNm = 0.0;  ///< distance between the end nodes (0 for a cycle)
     double meanOrientationDeg = 0.0; ///< length-weighted angle of the smoothed segments to the long axis

@@ -100,6 +100,7 @@ struct ImproveArgs {
     ImproveOptions options;
     double coarsenEdge = -1.0, refineEdge = 0.0;
     std::vector<double> region;
+    bool noVolume = false;
 };
 
 void runImprove(ImproveArgs a, const CommonFlags& flags)
@@ -109,6 +110,7 @@ void runImprove(ImproveArgs a, const CommonFlags& flags)
     TriangleMesh mesh = readMesh(a.input);
     const MeshQuality before = computeMeshQuality(mesh);
     a.options.subject = a.input;
+    a.options.preserveVolume = !a.noVolume;
     if (a.coarsenEdge >= 0.0) {
         a.options.coarsen = true;
         a.options.coarsenEdgeLength = a.coarsenEdge;
@@ -136,6 +138,11 @@ void runImprove(ImproveArgs a, const CommonFlags& flags)
     j["collapses"] = report.collapses;
     j["vertices_removed"] = report.verticesRemoved;
     j["edges_split"] = report.edgesSplit;
+    j["cap_splits"] = report.capSplits;
+    j["self_intersections_before"] = report.selfIntersectionsBefore;
+    j["intersection_repairs"] = report.intersectionRepairs;
+    j["vertices_reverted"] = report.verticesReverted;
+    j["intersection_rollbacks"] = report.intersectionRollbacks;
     j["target_met"] = report.targetMet;
     j["volume_change"] = before.volume != 0.0 ? after.volume / before.volume - 1.0 : 0.0;
     j["vertices_per_second"] = report.seconds > 0.0 ? double(before.vertices) * report.iterations / report.seconds : 0.0;
@@ -238,7 +245,7 @@ std::vector<Command> addMeshCommands(CLI::App& app, CommonFlags& flags)
     improve->add_option("--coarsen-flatness", i->options.coarsenFlatnessDeg, "Coarsening: flatness threshold (deg)")->capture_default_str();
     improve->add_option("--refine", i->refineEdge, "Split edges longer than this (nm)");
     improve->add_option("--refine-region", i->region, "Refine only in this box: XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX (nm)")->delimiter(',');
-    improve->add_flag("!--no-volume", i->options.preserveVolume, "Do not restore the enclosed volume");
+    improve->add_flag("--no-volume", i->noVolume, "Do not restore the enclosed volume");
     improve->add_option("--name", i->name, "Surface name (MDL object, VTK title)");
     addCommonFlags(*improve, flags);
 
