@@ -52,6 +52,7 @@ TriangleMesh extractSurface(const openvdb::FloatGrid& density, const SurfaceOpti
     if (options.targetVolume) {
         const double target = *options.targetVolume;
         if (!(target > 0.0)) throw Error(subject, "the target volume must be > 0");
+        if (!(iso > 0.0)) throw Error(subject, "refining towards a target volume needs a positive isovalue (a density)");
         // Volume falls as the isovalue rises; secant steps in log(isovalue).
         double x0 = std::log(iso), v0 = enclosed(mesh);
         double x1 = x0 + (v0 > target ? 0.05 : -0.05);
