@@ -640,7 +640,7 @@ FloatGrid::Ptr sdfNamed(const Phantom& p, const std::string& name)
 
 TEST(EmPhantom, BilateralAndDiffusionRaisePsnrAndKeepTheTtubuleBoundary)
 {
-    const Phantom p = makeEmPhantom({1, 1.0});
+    const Phantom p = makeEmPhantom({1, 1.0, {}});
     const auto tt = sdfNamed(p, "sdf_ttubule"), sr = sdfNamed(p, "sdf_jsr");
     ASSERT_TRUE(tt && sr);
     const double before = psnr(*p.image, *p.cleanImage);
@@ -664,7 +664,7 @@ TEST(EmPhantom, BilateralAndDiffusionRaisePsnrAndKeepTheTtubuleBoundary)
 
 TEST(EmPhantom, EnhancementRaisesLocalContrastBetweenClasses)
 {
-    const Phantom p = makeEmPhantom({1, 1.0});
+    const Phantom p = makeEmPhantom({1, 1.0, {}});
     const auto e = localContrastEnhancement(*p.cleanImage);
     auto la = p.labels->getConstAccessor();
     auto classOf = [&](const Coord& c) { return int(la.getValue(c)); };

@@ -431,13 +431,13 @@ TEST(SkeletonGraph, CyclesJunctionsAndTypes)
 
 const Phantom& lmPhantom()
 {
-    static const Phantom phantom = makeLmPhantom({1, 1.0});
+    static const Phantom phantom = makeLmPhantom({1, 1.0, {}});
     return phantom;
 }
 
 const Phantom& emPhantom()
 {
-    static const Phantom phantom = makeEmPhantom({1, 1.0});
+    static const Phantom phantom = makeEmPhantom({1, 1.0, {}});
     return phantom;
 }
 

@@ -1,5 +1,7 @@
 #include "mesh/mesh_quality.h"
 
+#include "core/xml_escape.h"
+
 #include "core/atomic_output.h"
 #include "core/error.h"
 #include "mesh/triangle_intersection.h"
@@ -398,20 +400,6 @@ std::size_t countSelfIntersections(const TriangleMesh& mesh)
         [](std::size_t a, std::size_t b) { return a + b; });
 }
 
-std::string xmlEscape(const std::string& s)
-{
-    std::string r;
-    for (char c : s) {
-        switch (c) {
-        case '<': r += "&lt;"; break;
-        case '>': r += "&gt;"; break;
-        case '&': r += "&amp;"; break;
-        case '"': r += "&quot;"; break;
-        default: r += c;
-        }
-    }
-    return r;
-}
 
 /// Writes \p text to \p path atomically.
 void writeTextFile(const std::string& path, const std::string& text)

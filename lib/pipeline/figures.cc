@@ -1,5 +1,7 @@
 #include "pipeline/figures.h"
 
+#include "core/xml_escape.h"
+
 #include "core/atomic_output.h"
 #include "core/error.h"
 #include "core/volume.h"
@@ -20,18 +22,6 @@ namespace {
 
 // ---------------------------------------------------------------- shared helpers
 
-std::string xmlEscape(const std::string& s)
-{
-    std::string out;
-    for (char c : s) {
-        if (c == '&') out += "&amp;";
-        else if (c == '<') out += "&lt;";
-        else if (c == '>') out += "&gt;";
-        else if (c == '"') out += "&quot;";
-        else out += c;
-    }
-    return out;
-}
 
 /// \p v with \p decimals decimals, trailing zeros dropped and no "-0" (short, stable text).
 std::string shortFixed(double v, int decimals)

@@ -1,5 +1,7 @@
 #include "skeleton/skeleton_statistics.h"
 
+#include "core/xml_escape.h"
+
 #include "core/atomic_output.h"
 #include "core/error.h"
 #include "core/provenance.h"
@@ -63,18 +65,6 @@ double quantile(std::vector<double> sorted, double q)
     return i + 1 < sorted.size() ? sorted[i] * (1.0 - t) + sorted[i + 1] * t : sorted[i];
 }
 
-std::string xmlEscape(const std::string& s)
-{
-    std::string out;
-    for (char c : s) {
-        if (c == '&') out += "&amp;";
-        else if (c == '<') out += "&lt;";
-        else if (c == '>') out += "&gt;";
-        else if (c == '"') out += "&quot;";
-        else out += c;
-    }
-    return out;
-}
 
 /// A bar chart: bars[i] spans [edges[i], edges[i+1]]; optional vertical markers.
 std::string barChartSvg(const std::string& title, const std::string& xLabel, const std::string& yLabel,
