@@ -32,8 +32,6 @@ std::string fileChecksum(const std::string& path)
     return hex;
 }
 
-namespace {
-
 void writeJsonFile(const std::string& path, const json& j)
 {
     AtomicOutput out(path);
@@ -57,6 +55,8 @@ json readJsonFile(const std::string& path)
         return nullptr;
     }
 }
+
+namespace {
 
 std::string nowIso8601()
 {

@@ -40,6 +40,12 @@ struct RunPipelineOptions {
 /// and the earlier stages' files stay. Throws Error for problems found before any stage runs.
 nlohmann::json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options, const StageRunner& runner);
 
+/// Writes \p j (indented) to \p path atomically; throws Error(path, ...).
+void writeJsonFile(const std::string& path, const nlohmann::json& j);
+
+/// The JSON in \p path, or null when the file is missing or not JSON.
+nlohmann::json readJsonFile(const std::string& path);
+
 /// FNV-1a 64-bit checksum of a file, as 16 hex digits.
 std::string fileChecksum(const std::string& path);
 

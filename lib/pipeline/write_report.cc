@@ -3,6 +3,7 @@
 #include "core/atomic_output.h"
 #include "core/error.h"
 #include "pipeline/report_figures.h"
+#include "pipeline/run_pipeline.h"
 
 #include <cmath>
 #include <cstdio>
@@ -35,16 +36,7 @@ json stageOptions(const json& stage, const json& config)
 json readTruth(const std::string& input)
 {
     if (input.empty()) return nullptr;
-    const fs::path truth = fs::path(input).parent_path() / "truth.json";
-    std::ifstream f(truth);
-    if (!f) return nullptr;
-    try {
-        json j;
-        f >> j;
-        return j;
-    } catch (const json::exception&) {
-        return nullptr;
-    }
+    return readJsonFile((fs::path(input).parent_path() / "truth.json").string());
 }
 
 double percentDifference(double value, double reference) { return reference != 0.0 ? 100.0 * (value / reference - 1.0) : 0.0; }

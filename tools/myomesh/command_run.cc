@@ -138,12 +138,7 @@ void runRun(const RunArgs& a, const CommonFlags& flags)
     };
     nlohmann::json manifest = runPipeline(config, options, runner);
     manifest["key_numbers"] = pipelineKeyNumbers(manifest, dir);
-    {
-        std::ofstream f(dir + "/manifest.json.tmp");
-        f << manifest.dump(2) << "\n";
-        if (!f) throw Error(dir + "/manifest.json", "cannot write");
-    }
-    fs::rename(dir + "/manifest.json.tmp", dir + "/manifest.json");
+    writeJsonFile(dir + "/manifest.json", manifest);
     const std::string report = writePipelineReport(manifest, dir);
     if (manifest.contains("failed_stage")) {
         const nlohmann::json& f = manifest["failed_stage"];
