@@ -1,6 +1,9 @@
 // myomesh run: the whole method as one command, from a configuration file or one of the
-// paper's two recipes (docs/pipeline.md). Each stage runs as a child `myomesh` process,
-// so a crash in one stage is a clear error and its time and peak memory are its own.
+// paper's two recipes (docs/pipeline.md). Each stage runs in a child process, so a crash in
+// one stage is a clear error and its time and peak memory are its own. The child is a fork
+// that runs the stage's subcommand directly (the libraries are loaded already, which saves
+// about 0.1 s a stage); once this process has started threads of its own (TBB workers would
+// not survive a fork) it execs a fresh myomesh instead.
 #include "commands.h"
 
 #include "core/error.h"
@@ -60,9 +63,29 @@ std::string lastErrorLine(const std::string& logPath)
     return last;
 }
 
+/// The number of threads of this process (0 if unknown).
+std::size_t threadCount()
+{
+    std::error_code error;
+    std::size_t threads = 0;
+    for (auto it = std::filesystem::directory_iterator("/proc/self/task", error);
+         !error && it != std::filesystem::directory_iterator(); it.increment(error))
+        ++threads;
+    return error ? 0 : threads;
+}
+
+/// Threads that libraries start when they are loaded (log4cplus, through OpenVDB, starts a
+/// few idle ones); a forked child never uses them.
+std::size_t loadTimeThreads = 0;
+
 StageRun runChild(const std::vector<std::string>& argv, const std::string& logPath, const std::string& stdoutPath)
 {
     StageRun run;
+    const std::size_t threads = threadCount();
+    const bool inProcess = threads != 0 && threads == loadTimeThreads;
+    std::cout.flush();
+    std::cerr.flush();
+    std::fflush(nullptr);
     const auto start = std::chrono::steady_clock::now();
     const pid_t pid = fork();
     if (pid < 0) throw Error("run", std::string("cannot start a stage: ") + std::strerror(errno));
@@ -75,6 +98,13 @@ StageRun runChild(const std::vector<std::string>& argv, const std::string& logPa
         std::vector<char*> cargv;
         for (const std::string& a : argv) cargv.push_back(const_cast<char*>(a.c_str()));
         cargv.push_back(nullptr);
+        if (inProcess) {
+            const int code = runMyomesh(int(argv.size()), cargv.data());
+            std::cout.flush();
+            std::cerr.flush();
+            std::fflush(nullptr);
+            _exit(code); // not exit(): the parent's atexit handlers and static objects are not ours
+        }
         execv("/proc/self/exe", cargv.data());
         _exit(127);
     }
@@ -105,6 +135,7 @@ StageRun runChild(const std::vector<std::string>& argv, const std::string& logPa
 void runRun(const RunArgs& a, const CommonFlags& flags)
 {
     namespace fs = std::filesystem;
+    loadTimeThreads = threadCount();
     PipelineConfig config;
     if (!a.preset.empty()) {
         config = presetPipeline(a.preset, fs::absolute(a.source).lexically_normal().string());

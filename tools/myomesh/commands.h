@@ -24,6 +24,10 @@ Command addRunCommand(CLI::App& app, CommonFlags& flags);
 /// Every subcommand but run (main.cc); run also uses it to check its stages' arguments.
 std::vector<Command> addAllCommands(CLI::App& app, CommonFlags& flags);
 
+/// The whole program: parses \p argv, runs one subcommand, returns the exit status (main.cc).
+/// `run` calls it in forked children so that a stage costs no new process start-up.
+int runMyomesh(int argc, const char* const* argv);
+
 /// `info` of a surface mesh: the quality fields, also under "quality".
 nlohmann::json meshInfoJson(const std::string& path);
 

@@ -34,11 +34,8 @@ std::vector<Command> addAllCommands(CLI::App& app, CommonFlags& flags)
     return commands;
 }
 
-} // namespace myomesh::cli
-
-int main(int argc, char** argv)
+int runMyomesh(int argc, const char* const* argv)
 {
-    using namespace myomesh;
     setProcessCommandLine(argc, argv);
 
     CLI::App app{"myomesh: 3D microscopy of heart muscle cells to measurements and simulation-ready meshes"};
@@ -46,9 +43,9 @@ int main(int argc, char** argv)
     app.require_subcommand(1);
     app.fallthrough(false);
 
-    cli::CommonFlags flags;
-    std::vector<cli::Command> commands = cli::addAllCommands(app, flags);
-    commands.push_back(cli::addRunCommand(app, flags));
+    CommonFlags flags;
+    std::vector<Command> commands = addAllCommands(app, flags);
+    commands.push_back(addRunCommand(app, flags));
 
     try {
         app.parse(argc, argv);
@@ -65,7 +62,7 @@ int main(int argc, char** argv)
     try {
         for (const auto& command : commands) {
             if (!command.app->parsed()) continue;
-            processProvenance().parameters = cli::optionsAsJson(*command.app);
+            processProvenance().parameters = optionsAsJson(*command.app);
             command.run();
         }
     } catch (const Error& e) {
@@ -77,3 +74,7 @@ int main(int argc, char** argv)
     }
     return 0;
 }
+
+} // namespace myomesh::cli
+
+int main(int argc, char** argv) { return myomesh::cli::runMyomesh(argc, argv); }
