@@ -21,6 +21,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <functional>
 #include <random>
@@ -672,9 +673,14 @@ TEST(ReadMask, FormatsLabelsAndErrors)
 }
 
 // Timing on a 256^3 random-tube mask (run with --gtest_also_run_disabled_tests).
+// MYOMESH_TUBES256_OUT=FILE also writes the mask (tools/bench/run_skeleton.sh).
 TEST(Thinning, DISABLED_RandomTubes256)
 {
     const auto mask = randomTubes(5, 256, 120, 4.0);
+    if (const char* out = std::getenv("MYOMESH_TUBES256_OUT")) {
+        setVolumeIndexBox(*mask, openvdb::CoordBBox(Coord(0), Coord(255)));
+        writeVolume(*mask, out);
+    }
     auto t0 = Clock::now();
     ThinningReport report;
     const auto skeleton = skeletonize(*mask, {}, &report);
