@@ -15,6 +15,10 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+#include <immintrin.h>
+#define MYOMESH_BILATERAL_AVX2 1
+#endif
 
 namespace myomesh {
 
@@ -124,6 +128,52 @@ void filterRow(const float* centre, const float* active, const std::vector<Tap>&
 #endif
 }
 
+#if defined(MYOMESH_BILATERAL_AVX2)
+// The same row on one 8-lane AVX2 register, where the CPU has it (checked at run time). The
+// operations and their order are those of the SSE2 path (no fused multiply-add), so both
+// give the same bits.
+__attribute__((target("avx2"))) inline __m256 gaussRange8(__m256 t)
+{
+    const __m256 v = _mm256_max_ps(_mm256_mul_ps(t, _mm256_set1_ps(-kHalfLog2e)), _mm256_set1_ps(-24.0f));
+    const __m256i ki = _mm256_cvtps_epi32(v);
+    const __m256 f = _mm256_sub_ps(v, _mm256_cvtepi32_ps(ki));
+    __m256 p = _mm256_add_ps(_mm256_set1_ps(kP4), _mm256_mul_ps(f, _mm256_set1_ps(kP5)));
+    p = _mm256_add_ps(_mm256_set1_ps(kP3), _mm256_mul_ps(f, p));
+    p = _mm256_add_ps(_mm256_set1_ps(kP2), _mm256_mul_ps(f, p));
+    p = _mm256_add_ps(_mm256_set1_ps(kP1), _mm256_mul_ps(f, p));
+    p = _mm256_add_ps(_mm256_set1_ps(1.0f), _mm256_mul_ps(f, p));
+    const __m256 scale = _mm256_castsi256_ps(_mm256_slli_epi32(_mm256_add_epi32(ki, _mm256_set1_epi32(127)), 23));
+    return _mm256_and_ps(_mm256_mul_ps(p, scale), _mm256_cmp_ps(t, _mm256_set1_ps(kCutoff), _CMP_LE_OQ));
+}
+
+template <RangeKernel K>
+__attribute__((target("avx2"))) void filterRowAvx2(const float* centre, const float* active, const std::vector<Tap>& taps,
+                                                   float scale, float* num, float* den)
+{
+    const __m256 c = _mm256_loadu_ps(centre), s = _mm256_set1_ps(scale), one = _mm256_set1_ps(1.0f);
+    __m256 n = _mm256_setzero_ps(), d = one;
+    for (const Tap& tap : taps) {
+        const __m256 e = _mm256_sub_ps(_mm256_loadu_ps(centre + tap.delta), c);
+        const __m256 t = _mm256_mul_ps(_mm256_mul_ps(e, e), s);
+        __m256 w;
+        if constexpr (K == RangeKernel::Gaussian) w = gaussRange8(t);
+        else w = _mm256_div_ps(one, _mm256_add_ps(one, t));
+        w = _mm256_mul_ps(w, _mm256_set1_ps(tap.weight));
+        if (active) w = _mm256_mul_ps(w, _mm256_loadu_ps(active + tap.delta));
+        n = _mm256_add_ps(n, _mm256_mul_ps(w, e));
+        d = _mm256_add_ps(d, w);
+    }
+    _mm256_storeu_ps(num, n);
+    _mm256_storeu_ps(den, d);
+}
+
+bool haveAvx2()
+{
+    static const bool have = __builtin_cpu_supports("avx2");
+    return have;
+}
+#endif
+
 template <typename GridT, RangeKernel K>
 void filterLeaves(const GridT& input, GridT& output, const std::vector<Tap>& taps, int radius, double sigmaRange,
                   const openvdb::BoolGrid* mask)
@@ -133,6 +183,10 @@ void filterLeaves(const GridT& input, GridT& output, const std::vector<Tap>& tap
     const auto leaves = mutableLeaves(output.tree());
     const float scale = float(1.0 / (sigmaRange * sigmaRange)); // t = d^2 / sigma_r^2
     tbb::enumerable_thread_specific<Scratch> scratch(radius);
+    auto row = &filterRow<K>;
+#if defined(MYOMESH_BILATERAL_AVX2) && defined(__SSE2__)
+    if (haveAvx2()) row = &filterRowAvx2<K>;
+#endif
 
     tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
         auto acc = input.getConstAccessor();
@@ -156,7 +210,7 @@ void filterLeaves(const GridT& input, GridT& output, const std::vector<Tap>& tap
                     const unsigned rowBits = (writable.getWord<std::uint64_t>(x) >> (8 * y)) & 0xffu;
                     if (!rowBits) continue;
                     const size_t c = block.index(x + radius, y + radius, radius);
-                    filterRow<K>(v + c, allOn ? nullptr : s.activeF.data() + c, taps, scale, num, den);
+                    row(v + c, allOn ? nullptr : s.activeF.data() + c, taps, scale, num, den);
                     for (int z = 0; z < 8; ++z)
                         // Centre plus the weighted mean difference: exact for a constant window.
                         if (rowBits & (1u << z)) out[x * 64 + y * 8 + z] = v[c + z] + num[z] / den[z];

@@ -8,6 +8,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <memory>
 #include <vector>
@@ -327,11 +328,12 @@ void updateRow(const float* phi, const float* gx, const float* gy, const float* 
 
 // One explicit step for one leaf: reads the padded neighbourhood of phi^n from \p acc,
 // writes phi^{n+1} into \p outLeaf at the writable voxels.
-template <typename LeafT>
-void stepLeaf(const openvdb::FloatGrid::ConstAccessor& acc, LeafT& outLeaf, const LeafMask& writable, const Params& p,
-              Workspace& w)
+/// One explicit step of the leaf at \p origin, read from \p acc: the new values of its
+/// writable voxels go to out[offset] (the other entries of out are left alone).
+void stepLeaf(const openvdb::FloatGrid::ConstAccessor& acc, const openvdb::Coord& origin, const LeafMask& writable,
+              const Params& p, Workspace& w, float* out)
 {
-    w.block.gather(acc, outLeaf.origin());
+    w.block.gather(acc, origin);
     const std::uint8_t* on = w.block.active();
     std::copy(w.block.values(), w.block.values() + kCells, w.phi.begin());
     if (!w.block.allActive()) fillInactive(w);
@@ -382,7 +384,6 @@ void stepLeaf(const openvdb::FloatGrid::ConstAccessor& acc, LeafT& outLeaf, cons
             }
             updateRow<TensorLanes>(phi + row, gx, gy, gz, div, p.dt, next + ((x - l0) * 64 + (y - l0) * 8));
         }
-    auto* out = outLeaf.buffer().data();
     for (auto it = writable.beginOn(); it; ++it) out[it.pos()] = next[it.pos()];
 }
 
@@ -407,16 +408,16 @@ GeometricDiffusionResult<GridT> geometricDiffusion(const GridT& input, const Geo
     result.lambda = options.lambda;
     result.normalWeight = options.normalWeight;
 
-    // Two grids with identical topology: read one, write the other. Both start as the
-    // input, so voxels that are never written (outside the mask) hold their value in both.
+    // One grid, updated in place slab by slab. A slab is the leaves with one origin x; a
+    // leaf's step reads kPad < 8 voxels around it, so only the slabs beside its own. The new
+    // values of slab k wait in a buffer until slab k + 1 has been stepped (it reads the old
+    // values of slab k), then replace them: the result is the same as reading one grid and
+    // writing another, for the memory of one grid and two slabs.
     typename GridT::Ptr a = makeOutputGrid(input);
     const ValueRange range = activeValueRange(a->tree());
     result.epsilon = 1e-3 * (range.max - range.min);
-    if (range.constant()) {
-        result.grid = a;
-        return result; // documented no-op: nothing diffuses in a constant volume
-    }
-    typename GridT::Ptr b = a->deepCopy();
+    result.grid = a;
+    if (range.constant()) return result; // documented no-op: nothing diffuses in a constant volume
 
     Params p;
     p.dt = float(options.dt);
@@ -424,33 +425,58 @@ GeometricDiffusionResult<GridT> geometricDiffusion(const GridT& input, const Geo
     p.gn = float(options.normalWeight);
     p.eps2 = float(result.epsilon * result.epsilon);
 
-    const auto leavesA = mutableLeaves(a->tree());
-    const auto leavesB = mutableLeaves(b->tree());
+    const auto leaves = mutableLeaves(a->tree());
     // Writable voxels per leaf (active and in the mask), once.
-    std::vector<LeafMask> writable(leavesA.size());
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, leavesA.size()), [&](const tbb::blocked_range<size_t>& r) {
+    std::vector<LeafMask> writable(leaves.size());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size()), [&](const tbb::blocked_range<size_t>& r) {
         std::unique_ptr<openvdb::BoolGrid::ConstAccessor> maskAcc;
         if (mask) maskAcc.reset(new openvdb::BoolGrid::ConstAccessor(mask->getConstAccessor()));
         for (size_t i = r.begin(); i != r.end(); ++i)
-            writable[i] = writableVoxels(maskAcc.get(), leavesA[i]->origin()) & leavesA[i]->getValueMask();
+            writable[i] = writableVoxels(maskAcc.get(), leaves[i]->origin()) & leaves[i]->getValueMask();
     });
+    std::vector<std::vector<size_t>> slabs;
+    {
+        std::vector<std::pair<int, size_t>> byX;
+        for (size_t i = 0; i < leaves.size(); ++i)
+            if (!writable[i].isOff()) byX.emplace_back(leaves[i]->origin().x(), i);
+        std::sort(byX.begin(), byX.end());
+        for (size_t i = 0; i < byX.size(); ++i) {
+            if (i == 0 || byX[i].first != byX[i - 1].first) slabs.emplace_back();
+            slabs.back().push_back(byX[i].second);
+        }
+    }
+    size_t widest = 0;
+    for (const auto& slab : slabs) widest = std::max(widest, slab.size());
+    std::vector<std::array<float, 512>> pending(widest), stepped(widest);
+
+    const auto commit = [&](const std::vector<size_t>& slab, const std::vector<std::array<float, 512>>& values) {
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, slab.size(), 16), [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t j = r.begin(); j != r.end(); ++j) {
+                float* data = leaves[slab[j]]->buffer().data();
+                for (auto it = writable[slab[j]].beginOn(); it; ++it) data[it.pos()] = values[j][it.pos()];
+            }
+        });
+    };
 
     // Scratch per thread (contents never carry over between leaves, so results do not
     // depend on which thread ran which leaf).
     tbb::enumerable_thread_specific<Workspace> workspaces;
     Progress progress("geometric diffusion", size_t(options.iterations));
     for (int it = 0; it < options.iterations; ++it) {
-        const GridT& src = (it % 2 == 0) ? *a : *b;
-        const auto& dstLeaves = (it % 2 == 0) ? leavesB : leavesA;
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, dstLeaves.size(), 2), [&](const tbb::blocked_range<size_t>& r) {
-            auto acc = src.getConstAccessor();
-            Workspace& w = workspaces.local();
-            for (size_t i = r.begin(); i != r.end(); ++i)
-                if (!writable[i].isOff()) stepLeaf(acc, *dstLeaves[i], writable[i], p, w);
-        });
+        for (size_t k = 0; k < slabs.size(); ++k) {
+            const auto& slab = slabs[k];
+            tbb::parallel_for(tbb::blocked_range<size_t>(0, slab.size(), 2), [&](const tbb::blocked_range<size_t>& r) {
+                auto acc = a->getConstAccessor();
+                Workspace& w = workspaces.local();
+                for (size_t j = r.begin(); j != r.end(); ++j)
+                    stepLeaf(acc, leaves[slab[j]]->origin(), writable[slab[j]], p, w, stepped[j].data());
+            });
+            if (k > 0) commit(slabs[k - 1], pending);
+            std::swap(pending, stepped);
+        }
+        if (!slabs.empty()) commit(slabs.back(), pending);
         progress.advance();
     }
-    result.grid = (options.iterations % 2 == 0) ? a : b;
     return result;
 }
 
