@@ -38,7 +38,9 @@ public:
         std::vector<openvdb::CoordBBox> tiles;
         for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf)
             if (!leaf->isEmpty()) origins.push_back(leaf->origin()), leaves.push_back(&*leaf);
-        for (auto it = grid.tree().cbeginValueOn(); it; ++it) {
+        auto it = grid.tree().cbeginValueOn();
+        it.setMaxDepth(it.getLeafDepth() - 1); // tiles only, not every voxel
+        for (; it; ++it) {
             if (it.isVoxelValue()) continue;
             openvdb::CoordBBox box;
             it.getBoundingBox(box);

@@ -3,6 +3,7 @@
 #include "core/error.h"
 #include "core/volume.h"
 #include "io/volume_file.h"
+#include "skeleton/bit_ops.h"
 
 #include <openvdb/tree/LeafManager.h>
 #include <tbb/parallel_for.h>
@@ -17,18 +18,33 @@ namespace {
 
 constexpr std::size_t kMaxLabels = 64; // more distinct values than this: a grey-level image
 
-/// Distinct active values (up to kMaxLabels + 1 of them) and whether all are integers.
+/// Distinct active values (up to kMaxLabels + 1 of them) and whether all are integers:
+/// leaves first, then tiles. A label volume's values come in runs, so only a change of
+/// value costs a set look-up.
 template <typename GridT>
 std::set<double> distinctValues(const GridT& grid, bool& integers)
 {
     std::set<double> values;
     integers = true;
-    for (auto it = grid.cbeginValueOn(); it; ++it) {
-        const double v = double(*it);
+    auto add = [&](double v) {
         if (v != std::floor(v)) integers = false;
         values.insert(v);
-        if (values.size() > kMaxLabels) break;
+        return values.size() <= kMaxLabels;
+    };
+    for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf) {
+        bool have = false;
+        typename GridT::ValueType last{};
+        for (auto v = leaf->getValueMask().beginOn(); v; ++v) {
+            const auto x = leaf->getValue(v.pos());
+            if (have && x == last) continue;
+            have = true, last = x;
+            if (!add(double(x))) return values;
+        }
     }
+    auto it = grid.tree().cbeginValueOn();
+    it.setMaxDepth(it.getLeafDepth() - 1); // tiles only: the voxels were the leaves
+    for (; it; ++it)
+        if (!it.isVoxelValue() && !add(double(*it))) return values;
     return values;
 }
 
@@ -72,7 +88,6 @@ openvdb::BoolGrid::Ptr maskFromVolume(const openvdb::GridBase& grid, const std::
                                      " distinct values); give a mask or a label volume with --label");
         }
         // Foreground voxels, leaf by leaf in parallel (each leaf of the mask is written by one task).
-        using ValueT = typename GridT::ValueType;
         openvdb::tree::LeafManager<const typename GridT::TreeType> leaves(g.tree());
         auto& tree = mask->tree();
         std::vector<std::unique_ptr<openvdb::BoolTree::LeafNodeType>> out(leaves.leafCount());
@@ -80,17 +95,25 @@ openvdb::BoolGrid::Ptr maskFromVolume(const openvdb::GridBase& grid, const std::
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.leafCount()), [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t i = r.begin(); i != r.end(); ++i) {
                 const auto& leaf = leaves.leaf(i);
-                std::unique_ptr<openvdb::BoolTree::LeafNodeType> m;
-                for (auto v = leaf.cbeginValueOn(); v; ++v) {
-                    ++actives[i];
-                    const ValueT x = *v;
-                    const bool fg = byLabel ? double(x) == wanted : double(x) != 0.0;
-                    if (!fg) continue;
-                    if (!m) m.reset(new openvdb::BoolTree::LeafNodeType(leaf.origin(), false, false));
-                    m->setValueOn(v.pos(), true);
-                    ++counts[i];
+                const auto& on = leaf.getValueMask();
+                openvdb::util::NodeMask<3> fgMask;
+                for (openvdb::Index w = 0; w < on.WORD_COUNT; ++w) {
+                    const std::uint64_t word = on.template getWord<std::uint64_t>(w);
+                    std::uint64_t out = 0;
+                    for (std::uint64_t m = word; m; m &= m - 1) {
+                        const int bit = __builtin_ctzll(m);
+                        const double x = double(leaf.getValue(w * 64 + bit));
+                        if (byLabel ? x == wanted : x != 0.0) out |= std::uint64_t(1) << bit;
+                    }
+                    fgMask.template getWord<std::uint64_t>(w) = out;
+                    actives[i] += std::uint64_t(skeleton_detail::popcount64(word));
+                    counts[i] += std::uint64_t(skeleton_detail::popcount64(out));
                 }
-                out[i] = std::move(m);
+                if (!counts[i]) continue;
+                auto* m = new openvdb::BoolTree::LeafNodeType(leaf.origin(), false, false);
+                m->setValueMask(fgMask);
+                m->buffer() = openvdb::BoolTree::LeafNodeType::Buffer(fgMask);
+                out[i].reset(m);
             }
         });
         for (std::size_t i = 0; i < out.size(); ++i) {
@@ -98,7 +121,9 @@ openvdb::BoolGrid::Ptr maskFromVolume(const openvdb::GridBase& grid, const std::
             if (out[i]) tree.addLeaf(out[i].release());
         }
         // Active tiles (uniform regions).
-        for (auto it = g.tree().cbeginValueOn(); it; ++it) {
+        auto it = g.tree().cbeginValueOn();
+        it.setMaxDepth(it.getLeafDepth() - 1); // tiles only, not every voxel
+        for (; it; ++it) {
             if (it.isVoxelValue()) continue;
             openvdb::CoordBBox box;
             it.getBoundingBox(box);

@@ -77,7 +77,10 @@ bool isSimplePoint(std::uint32_t config)
 
 int objectNeighbourCount(std::uint32_t config)
 {
-    return __builtin_popcount(config & kAll & ~kCentre);
+    std::uint32_t x = config & kAll & ~kCentre;
+    int n = 0;
+    for (; x; x &= x - 1) ++n; // few bits: cheaper than the libgcc popcount of baseline x86-64
+    return n;
 }
 
 bool isCurveEndPoint(std::uint32_t config) { return objectNeighbourCount(config) == 1; }

@@ -98,7 +98,7 @@ struct Tracer {
             for (std::size_t i = r.begin(); i != r.end(); ++i)
                 configs[i] = set.neighbourhood(coords[i]) & ~skeleton_detail::kCentreBit;
         });
-        for (std::size_t i = 0; i < n; ++i) neighbourStart[i + 1] = neighbourStart[i] + __builtin_popcount(configs[i]);
+        for (std::size_t i = 0; i < n; ++i) neighbourStart[i + 1] = neighbourStart[i] + skeleton_detail::popcount64(configs[i]);
         neighbours.resize(neighbourStart[n]);
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t i = r.begin(); i != r.end(); ++i) {
@@ -301,7 +301,9 @@ Vec3d principalAxis(const openvdb::BoolGrid& mask)
             for (auto v = leaves[i]->cbeginValueOn(); v; ++v)
                 add(sums[i], mask.transform().indexToWorld(v.getCoord().asVec3d()) - ref);
     });
-    for (auto it = mask.tree().cbeginValueOn(); it; ++it)
+    auto it = mask.tree().cbeginValueOn();
+    it.setMaxDepth(it.getLeafDepth() - 1); // tiles only, not every voxel
+    for (; it; ++it)
         if (!it.isVoxelValue()) {
             openvdb::CoordBBox box;
             it.getBoundingBox(box);

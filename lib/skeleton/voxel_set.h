@@ -8,6 +8,8 @@
 /// 512 voxels of its padded bounding box).
 ///
 /// The 3x3x3 neighbourhood of a voxel is a 27-bit word: bit (dx+1) + 3 (dy+1) + 9 (dz+1).
+#include "skeleton/bit_ops.h"
+
 #include <openvdb/openvdb.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -42,7 +44,9 @@ public:
             if (leaf->onVoxelCount()) origins.push_back(leaf->origin());
         // Active tiles: every voxel of the tile is on.
         std::vector<openvdb::CoordBBox> tiles;
-        for (auto it = grid.tree().cbeginValueOn(); it; ++it)
+        auto it = grid.tree().cbeginValueOn();
+        it.setMaxDepth(it.getLeafDepth() - 1); // tiles only, not every voxel
+        for (; it; ++it)
             if (!it.isVoxelValue()) {
                 openvdb::CoordBBox box;
                 it.getBoundingBox(box);
@@ -171,7 +175,7 @@ public:
     {
         std::uint64_t n = 0;
         for (const Block& b : blocks_)
-            for (int z = 0; z < 8; ++z) n += __builtin_popcountll(b.word[z]);
+            for (int z = 0; z < 8; ++z) n += popcount64(b.word[z]);
         return n;
     }
 
@@ -181,7 +185,7 @@ public:
         std::uint64_t n = 0;
         for (Block& b : blocks_) {
             b.base = std::uint32_t(n);
-            for (int z = 0; z < 8; ++z) n += __builtin_popcountll(b.word[z]);
+            for (int z = 0; z < 8; ++z) n += popcount64(b.word[z]);
         }
         return n;
     }
@@ -191,8 +195,8 @@ public:
         const Block& b = blocks_[slotOf(c)];
         const int lz = c.z() & 7, bit = ((c.y() & 7) << 3) | (c.x() & 7);
         std::uint32_t r = b.base;
-        for (int z = 0; z < lz; ++z) r += __builtin_popcountll(b.word[z]);
-        return r + __builtin_popcountll(b.word[lz] & ((std::uint64_t(1) << bit) - 1));
+        for (int z = 0; z < lz; ++z) r += popcount64(b.word[z]);
+        return r + popcount64(b.word[lz] & ((std::uint64_t(1) << bit) - 1));
     }
 
 private:

@@ -48,7 +48,9 @@ void runSkeleton(const SkeletonArgs& args, const CommonFlags& flags)
     thinning.mode = args.mode == "surface" ? ThinningMode::Surface : ThinningMode::Curve;
     thinning.minSpurLengthNm = args.pruneNm;
     ThinningReport report;
+    const auto thinStart = std::chrono::steady_clock::now();
     openvdb::BoolGrid::Ptr skeleton = skeletonize(*mask, thinning, &report);
+    const double thinningSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - thinStart).count();
     writeVolume(*skeleton, args.output);
 
     nlohmann::json j;
@@ -80,6 +82,7 @@ void runSkeleton(const SkeletonArgs& args, const CommonFlags& flags)
     } else if (!args.graphPath.empty() || !args.branchesPath.empty() || !args.swcPath.empty()) {
         throw Error("--graph", "graphs, branch tables and SWC come from curve skeletons (--mode curve)");
     }
+    j["thinning_seconds"] = thinningSeconds;
     j["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (flags.json) printJson(j);
     else if (!isQuiet()) {
