@@ -25,6 +25,7 @@
 #include <fstream>
 #include <functional>
 #include <random>
+#include <set>
 
 namespace {
 
@@ -318,6 +319,84 @@ TEST(Thinning, StraightTubesThinToOneVoxelLines)
         std::printf("[ skeleton ] tube of length %.2f: branch %.2f, raw voxel path %.2f, chord %.2f\n", trueLength,
                     g.branches[0].lengthNm, g.branches[0].voxelPathLengthNm, g.branches[0].euclideanLengthNm);
     }
+}
+
+/// The thinning of thin.h done the plain way: a dense copy, every object voxel re-tested in
+/// every sub-iteration, candidates deleted in (z, y, x) order with the same re-check.
+std::set<Coord> referenceSkeleton(const openvdb::BoolGrid& mask, ThinningMode mode)
+{
+    openvdb::CoordBBox box = mask.evalActiveVoxelBoundingBox();
+    box.expand(1);
+    const Coord dim = box.dim();
+    std::vector<char> object(std::size_t(dim.x()) * dim.y() * dim.z(), 0), anchored(object.size(), 0);
+    auto index = [&](const Coord& c) {
+        const Coord r = c - box.min();
+        return (std::size_t(r.z()) * dim.y() + r.y()) * dim.x() + r.x();
+    };
+    for (auto it = mask.cbeginValueOn(); it; ++it) object[index(it.getCoord())] = 1;
+    auto config = [&](const Coord& c) {
+        std::uint32_t m = 0;
+        for (int dz = -1; dz <= 1; ++dz)
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx)
+                    if (object[index(c + Coord(dx, dy, dz))]) m |= 1u << ((dx + 1) + 3 * (dy + 1) + 9 * (dz + 1));
+        return m;
+    };
+    const bool curve = mode == ThinningMode::Curve;
+    const int dirBits[6] = {22, 4, 16, 10, 14, 12}; // U, D, N, S, E, W
+    for (bool changed = true; changed;) {
+        changed = false;
+        for (int dirBit : dirBits) {
+            std::vector<Coord> candidates;
+            for (int z = box.min().z() + 1; z < box.max().z(); ++z)
+                for (int y = box.min().y() + 1; y < box.max().y(); ++y)
+                    for (int x = box.min().x() + 1; x < box.max().x(); ++x) {
+                        const Coord c(x, y, z);
+                        if (!object[index(c)] || anchored[index(c)]) continue;
+                        const std::uint32_t m = config(c);
+                        const bool border = (m & 0x415410u) != 0x415410u; // the six 6-neighbours
+                        if (!border) continue;
+                        if (curve) {
+                            if (!(m & (1u << dirBit)) && !isCurveEndPoint(m) && isSimplePoint(m)) candidates.push_back(c);
+                        } else if (isSurfaceIsthmus(m)) {
+                            anchored[index(c)] = 1;
+                        } else if (!(m & (1u << dirBit)) && isSimplePoint(m)) {
+                            candidates.push_back(c);
+                        }
+                    }
+            for (const Coord& c : candidates) {
+                const std::uint32_t m = config(c);
+                if ((curve && isCurveEndPoint(m)) || !isSimplePoint(m)) continue;
+                object[index(c)] = 0;
+                changed = true;
+            }
+        }
+    }
+    std::set<Coord> out;
+    for (auto it = mask.cbeginValueOn(); it; ++it)
+        if (object[index(it.getCoord())]) out.insert(it.getCoord());
+    return out;
+}
+
+std::set<Coord> voxelsOf(const openvdb::BoolGrid& grid)
+{
+    std::set<Coord> out;
+    for (auto it = grid.cbeginValueOn(); it; ++it) out.insert(it.getCoord());
+    return out;
+}
+
+// The block-wise thinning (rows rescanned only near deletions, cached simple-point answers)
+// deletes exactly what the plain algorithm deletes.
+TEST(Thinning, SameSkeletonAsThePlainAlgorithm)
+{
+    for (std::uint32_t seed = 1; seed <= 3; ++seed) {
+        const auto mask = randomTubes(seed, 60, 10, 2.0 + seed);
+        EXPECT_EQ(voxelsOf(*skeletonize(*mask)), referenceSkeleton(*mask, ThinningMode::Curve)) << "tubes " << seed;
+    }
+    ThinningOptions surface;
+    surface.mode = ThinningMode::Surface;
+    for (const auto& mask : {hollowSphere(), cubeWithTunnels(2), solidTorus()})
+        EXPECT_EQ(voxelsOf(*skeletonize(*mask, surface)), referenceSkeleton(*mask, ThinningMode::Surface));
 }
 
 TEST(Thinning, SameResultForAnyThreadCount)
