@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <memory>
 #include <tuple>
 #include <vector>
@@ -62,12 +63,19 @@ std::vector<Row> rowsAlong(int axis, const std::vector<openvdb::Coord>& origins)
     return rows;
 }
 
-// The three running statistics of a line: average (A, kept in the output grid's buffer),
-// minimum and maximum envelopes.
+// The three running statistics of a line: average A, minimum and maximum envelopes M and X,
+// on the [0, 255] scale as 16-bit fixed point (1/256 steps, well below the 8-bit steps the
+// transfer works in). A and M live in the output leaf's own buffer (512 floats = 1024
+// 16-bit slots), X in a side array: the statistics cost half a grid instead of two grids.
+using AliasU16 = std::uint16_t __attribute__((may_alias));
+
+inline std::uint16_t toFixed(float v) { return std::uint16_t(std::clamp(v, 0.0f, 255.0f) * 256.0f + 0.5f); }
+inline float fromFixed(std::uint16_t q) { return float(q) * (1.0f / 256.0f); }
+inline AliasU16* slotsOf(float* leafBuffer) { return reinterpret_cast<AliasU16*>(leafBuffer); }
+
 struct Stats {
-    std::vector<float*> avg;                       // per leaf: 512 values
-    std::vector<std::array<float, 512>>& lo;
-    std::vector<std::array<float, 512>>& hi;
+    std::vector<float*> am;                             // per leaf buffer: A in slots 0-511, M in 512-1023
+    std::vector<std::array<std::uint16_t, 512>>& hi;    // per leaf: X
     std::vector<const LeafMask*> on;
 };
 
@@ -92,9 +100,9 @@ void sweepAxis(int axis, const std::vector<Row>& rows, Stats& st, float r)
                             const auto& [origin, li] = leaves[dir == 0 ? k : nl - 1 - k];
                             if (have && origin != lastOrigin + (dir == 0 ? 8 : -8)) have = false; // a gap
                             lastOrigin = origin;
-                            float* A = st.avg[li];
-                            float* M = st.lo[li].data();
-                            float* X = st.hi[li].data();
+                            AliasU16* A = slotsOf(st.am[li]);
+                            AliasU16* M = A + 512;
+                            std::uint16_t* X = st.hi[li].data();
                             const LeafMask& on = *st.on[li];
                             for (int t = 0; t < 8; ++t) {
                                 const int o = base + (dir == 0 ? t : 7 - t) * sa;
@@ -103,17 +111,17 @@ void sweepAxis(int axis, const std::vector<Row>& rows, Stats& st, float r)
                                     continue;
                                 }
                                 if (have) {
-                                    A[o] = q * A[o] + r * pa;
+                                    A[o] = toFixed(q * fromFixed(A[o]) + r * pa);
                                     // The envelopes follow the recursion only where it
                                     // lowers the minimum (raises the maximum).
-                                    const float m = q * M[o] + r * pl;
+                                    const std::uint16_t m = toFixed(q * fromFixed(M[o]) + r * pl);
                                     if (m < M[o]) M[o] = m;
-                                    const float x = q * X[o] + r * ph;
+                                    const std::uint16_t x = toFixed(q * fromFixed(X[o]) + r * ph);
                                     if (x > X[o]) X[o] = x;
                                 }
-                                pa = A[o];
-                                pl = M[o];
-                                ph = X[o];
+                                pa = fromFixed(A[o]);
+                                pl = fromFixed(M[o]);
+                                ph = fromFixed(X[o]);
                                 have = true;
                             }
                         }
@@ -144,41 +152,47 @@ LocalContrastResult<GridT> localContrastEnhancement(const GridT& input, const Lo
     const double lo = range.min, scale = 255.0 / (range.max - range.min);
     const auto leaves = mutableLeaves(result.grid->tree());
     std::vector<openvdb::Coord> origins(leaves.size());
-    std::vector<std::array<float, 512>> minEnv(leaves.size()), maxEnv(leaves.size());
-    std::vector<float*> avg(leaves.size());
+    std::vector<std::array<std::uint16_t, 512>> maxEnv(leaves.size());
+    std::vector<float*> am(leaves.size());
     std::vector<const LeafMask*> on(leaves.size());
+    static_assert(std::is_same<ValueT, float>::value, "localContrastEnhancement works on float grids");
 
-    // Rescale to [0, 255]: A starts in the output buffer, M and X as copies.
+    // Rescale to [0, 255]: A, M and X all start as the voxel's value. The output buffer
+    // holds the input's values, so each is read before its slots are overwritten.
     tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size()), [&](const tbb::blocked_range<size_t>& r) {
         for (size_t i = r.begin(); i != r.end(); ++i) {
             auto* leaf = leaves[i];
             origins[i] = leaf->origin();
             on[i] = &leaf->getValueMask();
             ValueT* data = leaf->buffer().data();
-            static_assert(std::is_same<ValueT, float>::value, "localContrastEnhancement works on float grids");
-            avg[i] = data;
+            std::array<std::uint16_t, 512> scaled;
+            for (int o = 0; o < 512; ++o) scaled[o] = toFixed(float((double(data[o]) - lo) * scale));
+            am[i] = data;
+            AliasU16* slots = slotsOf(data);
             for (int o = 0; o < 512; ++o) {
-                const float v = float((double(data[o]) - lo) * scale);
-                data[o] = v;
-                minEnv[i][o] = v;
-                maxEnv[i][o] = v;
+                slots[o] = scaled[o];
+                slots[512 + o] = scaled[o];
+                maxEnv[i][o] = scaled[o];
             }
         }
     });
 
-    Stats st{avg, minEnv, maxEnv, on};
+    Stats st{am, maxEnv, on};
     const float r = float(options.rate);
     for (int axis = 0; axis < 3; ++axis) sweepAxis(axis, rowsAlong(axis, origins), st, r);
 
-    // The transfer per voxel, from the original intensity (the output buffer now holds A).
+    // The transfer per voxel, from the original intensity (read from the input).
     tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size()), [&](const tbb::blocked_range<size_t>& rr) {
         auto acc = input.getConstAccessor();
         std::unique_ptr<openvdb::BoolGrid::ConstAccessor> maskAcc;
         if (mask) maskAcc.reset(new openvdb::BoolGrid::ConstAccessor(mask->getConstAccessor()));
+        std::array<std::uint16_t, 1024> stats;
         for (size_t i = rr.begin(); i != rr.end(); ++i) {
             auto* leaf = leaves[i];
             const LeafMask writable = writableVoxels(maskAcc.get(), leaf->origin());
             const auto* inLeaf = acc.probeConstLeaf(leaf->origin());
+            const AliasU16* slots = slotsOf(am[i]);
+            std::copy(slots, slots + 1024, stats.begin()); // the floats written below overlap them
             ValueT* data = leaf->buffer().data();
             for (int o = 0; o < 512; ++o) {
                 const double orig = inLeaf ? double(inLeaf->getValue(openvdb::Index(o)))
@@ -188,7 +202,7 @@ LocalContrastResult<GridT> localContrastEnhancement(const GridT& input, const Lo
                     continue;
                 }
                 const double I = (orig - lo) * scale;
-                const double y = localContrastTransfer(I, data[o], minEnv[i][o], maxEnv[i][o]);
+                const double y = localContrastTransfer(I, fromFixed(stats[o]), fromFixed(stats[512 + o]), fromFixed(maxEnv[i][o]));
                 data[o] = ValueT(lo + y / scale);
             }
         }

@@ -51,8 +51,9 @@ double localContrastTransfer(double intensity, double average, double minimum, d
 /// that hold enough voxels of both; the enhancement raises it.
 ///
 /// A constant volume is returned unchanged. Errors (myomesh::Error): "--rate" (must be
-/// in [0, 1]), "(input)" (no active voxels). Memory: the output grid plus two float
-/// arrays (M, X) the size of the active leaves; A is kept in the output grid.
+/// in [0, 1]), "(input)" (no active voxels). Memory: the output grid plus half a
+/// grid: A, M and X are kept as 16-bit fixed point (steps of 1/256 on the [0, 255] scale), A
+/// and M in the output grid's own buffers.
 template <typename GridT>
 LocalContrastResult<GridT> localContrastEnhancement(const GridT& input, const LocalContrastOptions& options = {},
                                                     const openvdb::BoolGrid* mask = nullptr);
