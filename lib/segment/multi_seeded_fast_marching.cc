@@ -66,76 +66,111 @@ struct VoxelRef {
 
 constexpr float kUnset = std::numeric_limits<float>::infinity();
 
-/// The march's state of one voxel (8 bytes, so a voxel's time and state share a cache line).
-/// time: the tentative or final arrival time, +inf while none was set. state: 0 unreached;
-/// L > 0 a frozen class voxel of label L; -(i + 1) a voxel with a tentative time set by the
-/// front of class i (i < 2^30); kBoundary + i a frozen boundary voxel of class i.
+/// The march's state of one voxel (24 bytes: what an update of the voxel reads, in one or two
+/// cache lines). time: the tentative or final arrival time, +inf while none was set. state:
+/// 0 unreached; L > 0 a frozen class voxel of label L; -(i + 1) a voxel with a tentative time
+/// set by the front of class i (i < 2^30); kBoundary + i a frozen boundary voxel of class i;
+/// kInactive an inactive voxel (frozen for the march, never written). speed: the voxel's
+/// speed. axisMin: per axis the smaller time of the two neighbours that are frozen class
+/// voxels of the class in state (+inf: none), kept up to date as they freeze, so that the
+/// Eikonal update reads no neighbour.
 struct MarchCell {
     float time;
     std::int32_t state;
+    float speed;
+    float axisMin[3];
 };
+static_assert(sizeof(MarchCell) == 24, "24-byte cells");
 constexpr std::int32_t kBoundary = std::numeric_limits<std::int32_t>::min();
 constexpr std::int32_t kMaxClasses = std::int32_t(1) << 30;
+constexpr std::int32_t kInactive = -kMaxClasses - 1;
 inline bool isFrozen(std::int32_t state) { return state > 0 || state < -kMaxClasses; }
+inline bool isReached(std::int32_t state) { return state > 0 || (state < -kMaxClasses && state != kInactive); }
 inline std::int32_t tentativeState(std::uint32_t classIndex) { return -std::int32_t(classIndex) - 1; }
 
-/// The march's state in one leaf of the image (4 KB) and a copy of the leaf's speed values
-/// (2 KB, next to the state, in the block arena's huge pages), allocated when the front first
-/// reaches the leaf.
-struct MarchBlock {
-    MarchCell cell[512];
-    float speed[512];
-    explicit MarchBlock(const float* speedValues)
-    {
-        for (MarchCell& c : cell) c = {kUnset, 0};
-        if (speedValues) std::memcpy(speed, speedValues, sizeof speed);
-        else std::fill(speed, speed + 512, 0.0f);
-    }
+/// The march's state in one leaf of the image, allocated when the front first reaches the
+/// leaf and given back once all its active voxels are frozen (their labels and times are
+/// then in the output grids). The header holds what a popped voxel needs of its leaf, so
+/// that the march reads the leaf's record only when it allocates the block.
+template <typename ValueT>
+struct alignas(64) MarchBlock {
+    std::int32_t neighbour[6]; // the face neighbours' leaf indices (-1: none)
+    std::uint32_t remaining;   // active voxels not frozen yet
+    const ValueT* value;       // the leaf's values
+    double minValue, maxValue; // their range (NaN when a value is NaN)
+    MarchCell cell[512];       // 64-byte aligned, so that a z-row of 8 voxels spans 3 lines
+    /// Whether every value of the leaf is in [lo, hi] (false when unsure).
+    bool inside(double lo, double hi) const { return minValue >= lo && maxValue <= hi; }
 };
 
-/// The march blocks, carved from 2 MB chunks (allocated as the front needs them, asked to be
+/// The march blocks, carved from 2 MB chunks (mapped as the front needs them, asked to be
 /// backed by huge pages where the system allows it: the march jumps between many blocks, and
-/// with 4 KB pages most of its time would go to TLB misses).
+/// with 4 KB pages most of its time would go to TLB misses). Given-back blocks are reused
+/// first, so the arena's size follows the blocks alive at once, not the volume; the chunks
+/// are unmapped at the end of the march (not kept by malloc), so that a second march (the
+/// em-dyad recipe's pass 3) does not add its arena to the first one's.
+template <typename BlockT>
 class BlockArena {
 public:
     static constexpr std::size_t kChunkBytes = std::size_t(2) << 20;
-    static constexpr std::size_t kPerChunk = kChunkBytes / sizeof(MarchBlock);
-    MarchBlock* make(const float* speedValues)
+    static constexpr std::size_t kPerChunk = kChunkBytes / sizeof(BlockT);
+    static_assert(kPerChunk > 0, "a block fits a chunk");
+    BlockArena() = default;
+    BlockArena(const BlockArena&) = delete;
+    BlockArena& operator=(const BlockArena&) = delete;
+    ~BlockArena()
     {
+        for (void* p : chunks_) munmap(p, kChunkBytes);
+    }
+    BlockT* make()
+    {
+        if (!free_.empty()) {
+            BlockT* b = free_.back();
+            free_.pop_back();
+            return b;
+        }
         if (used_ == kPerChunk || chunks_.empty()) {
-            void* p = std::aligned_alloc(kChunkBytes, kChunkBytes);
-            if (!p) throw std::bad_alloc();
-#ifdef MADV_HUGEPAGE
-            madvise(p, kChunkBytes, MADV_HUGEPAGE);
-#endif
-            chunks_.emplace_back(static_cast<MarchBlock*>(p));
+            chunks_.push_back(mapChunk());
             used_ = 0;
         }
-        return new (chunks_.back().get() + used_++) MarchBlock(speedValues);
+        return static_cast<BlockT*>(chunks_.back()) + used_++;
     }
+    void giveBack(BlockT* b) { free_.push_back(b); }
 
 private:
-    struct Free {
-        void operator()(MarchBlock* p) const { std::free(p); } // MarchBlock is trivially destructible
-    };
-    std::vector<std::unique_ptr<MarchBlock, Free>> chunks_;
+    /// A 2 MB-aligned 2 MB mapping (4 MB mapped, the ends beyond the aligned chunk unmapped).
+    static void* mapChunk()
+    {
+        const std::size_t span = 2 * kChunkBytes;
+        void* p = mmap(nullptr, span, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+        if (p == MAP_FAILED) throw std::bad_alloc();
+        const std::uintptr_t start = reinterpret_cast<std::uintptr_t>(p);
+        const std::uintptr_t aligned = (start + kChunkBytes - 1) & ~std::uintptr_t(kChunkBytes - 1);
+        if (aligned > start) munmap(p, aligned - start);
+        if (aligned + kChunkBytes < start + span)
+            munmap(reinterpret_cast<void*>(aligned + kChunkBytes), start + span - aligned - kChunkBytes);
+        void* chunk = reinterpret_cast<void*>(aligned);
+#ifdef MADV_HUGEPAGE
+        madvise(chunk, kChunkBytes, MADV_HUGEPAGE);
+#endif
+        return chunk;
+    }
+    std::vector<void*> chunks_; // blocks are trivially destructible: unmapped with their chunk
+    std::vector<BlockT*> free_;
     std::size_t used_ = 0;
 };
-static_assert(std::is_trivially_destructible<MarchBlock>::value, "blocks are freed with their chunk");
 
 /// What the march needs of one leaf, in one record: its active mask, its values, the speed
-/// values, its march block (null until reached), its face neighbours (-1: none) and, once
-/// reached, the range of its values (NaN when a value is NaN), so that a voxel of a leaf
-/// inside a class's intensity range is admitted without reading its value.
+/// values, its face neighbours (-1: none) and, once its block is given back, its leaves in
+/// the output grids (where the labels and times of its frozen voxels are read from then).
 template <typename ValueT>
-struct alignas(64) LeafRecord {
+struct LeafRecord {
     openvdb::util::NodeMask<3> active;
     const ValueT* value = nullptr;
     const float* speed = nullptr;
+    const std::int32_t* label = nullptr; // output labels, once the block is given back
+    const float* time = nullptr;         // output times, likewise
     std::int32_t neighbour[6] = {-1, -1, -1, -1, -1, -1};
-    double minValue = 0.0, maxValue = 0.0;
-    /// Whether every value of the leaf is in [lo, hi] (false when unsure).
-    bool inside(double lo, double hi) const { return minValue >= lo && maxValue <= hi; }
 };
 
 /// The image's leaves with their face neighbours, the speed leaves in the same order and
@@ -146,10 +181,13 @@ class MarchDomain {
 public:
     using LeafT = typename GridT::TreeType::LeafNodeType;
     using ValueT = typename GridT::ValueType;
+    using Block = MarchBlock<ValueT>;
     static_assert(LeafT::DIM == 8, "8^3 leaves expected");
+    static_assert(std::is_trivially_destructible<Block>::value, "blocks are freed with their chunk");
 
-    MarchDomain(const GridT& image, const openvdb::FloatGrid& speed)
-        : image_(image)
+    MarchDomain(const GridT& image, const openvdb::FloatGrid& speed, openvdb::Int32Grid& labels,
+                openvdb::FloatGrid& times, const std::vector<int>& classLabels)
+        : image_(image), labels_(labels), times_(times), classLabels_(classLabels)
     {
         for (auto it = image.tree().cbeginLeaf(); it; ++it) leaves_.push_back(&*it);
         if (leaves_.size() >= (std::size_t(1) << 23))
@@ -176,6 +214,11 @@ public:
             r.value = leaves_[l]->buffer().data();
             r.speed = speedLeaf ? speedLeaf->buffer().data() : nullptr;
         }
+        for (MarchCell& c : done_.cell) c = {kUnset, kInactive, 0.0f, {kUnset, kUnset, kUnset}};
+        for (int d = 0; d < 6; ++d) done_.neighbour[d] = -1;
+        done_.remaining = 0;
+        done_.value = nullptr;
+        done_.minValue = done_.maxValue = std::numeric_limits<double>::quiet_NaN();
     }
 
     /// The voxel at \p c (which must be an active voxel of a leaf).
@@ -188,9 +231,10 @@ public:
         return {found->second, std::uint32_t(LeafT::coordToOffset(c))};
     }
 
-    /// The active neighbour of \p v along direction D (-x, +x, -y, +y, -z, +z).
+    /// The voxel at \p v + direction D (-x, +x, -y, +y, -z, +z) if its leaf exists (active or
+    /// not); \p neighbour: the face neighbours of v's leaf.
     template <int D>
-    bool step(const VoxelRef& v, VoxelRef& n) const
+    static bool step(const VoxelRef& v, const std::int32_t* neighbour, VoxelRef& n)
     {
         constexpr int shift = 6 - 3 * (D >> 1); // offset = x << 6 | y << 3 | z
         constexpr bool plus = (D & 1) != 0;
@@ -198,116 +242,171 @@ public:
         if (plus ? local < 7u : local > 0u) {
             n.leaf = v.leaf;
             n.offset = plus ? v.offset + (1u << shift) : v.offset - (1u << shift);
-        } else {
-            const std::int32_t l = records_[v.leaf].neighbour[D];
-            if (l < 0) return false;
-            n.leaf = std::uint32_t(l);
-            n.offset = plus ? v.offset - (7u << shift) : v.offset + (7u << shift);
-        }
-        return records_[n.leaf].active.isOn(n.offset);
-    }
-
-    /// The voxel at \p v + direction D if its leaf exists (active or not): the march state of an
-    /// inactive voxel stays 0, so the tests of frozen neighbours need not look at the mask.
-    template <int D>
-    bool stepAny(const VoxelRef& v, VoxelRef& n) const
-    {
-        constexpr int shift = 6 - 3 * (D >> 1);
-        constexpr bool plus = (D & 1) != 0;
-        const std::uint32_t local = (v.offset >> shift) & 7u;
-        if (plus ? local < 7u : local > 0u) {
-            n.leaf = v.leaf;
-            n.offset = plus ? v.offset + (1u << shift) : v.offset - (1u << shift);
             return true;
         }
-        const std::int32_t l = records_[v.leaf].neighbour[D];
+        const std::int32_t l = neighbour[D];
         if (l < 0) return false;
         n.leaf = std::uint32_t(l);
         n.offset = plus ? v.offset - (7u << shift) : v.offset + (7u << shift);
         return true;
     }
+    template <int D>
+    bool step(const VoxelRef& v, VoxelRef& n) const
+    {
+        return step<D>(v, records_[v.leaf].neighbour, n);
+    }
 
-    const LeafRecord<ValueT>& record(std::uint32_t leaf) const { return records_[leaf]; }
-
-    /// Prefetches the state and speed of the 6 neighbours of \p v (those in reached leaves).
+    /// Prefetches the block header and cell of \p v (the first stage of prefetching a popped
+    /// voxel's neighbourhood: the second one reads the header).
+    void prefetchCell(const VoxelRef& v) const
+    {
+        const Block* b = blockOf_[v.leaf];
+        __builtin_prefetch(b);
+        __builtin_prefetch(&b->cell[v.offset]);
+    }
+    /// Prefetches the cells of the 6 neighbours of \p v (those in allocated blocks).
     void prefetchNeighbourhood(const VoxelRef& v) const
     {
+        const Block* b = blockOf_[v.leaf];
         auto one = [&](auto dir) {
             VoxelRef n;
-            if (!stepAny<decltype(dir)::value>(v, n)) return;
-            if (const MarchBlock* b = blockOf_[n.leaf]) {
-                __builtin_prefetch(&b->cell[n.offset]);
-                __builtin_prefetch(&b->speed[n.offset]);
-            }
+            if (!step<decltype(dir)::value>(v, b->neighbour, n)) return;
+            const Block* nb = n.leaf == v.leaf ? b : blockOf_[n.leaf];
+            if (!nb) return;
+            const char* p = reinterpret_cast<const char*>(&nb->cell[n.offset]);
+            __builtin_prefetch(p);
+            __builtin_prefetch(p + sizeof(MarchCell) - 1);
         };
         one(std::integral_constant<int, 0>{});
         one(std::integral_constant<int, 1>{});
         one(std::integral_constant<int, 2>{});
         one(std::integral_constant<int, 3>{});
-        if (const MarchBlock* b = blockOf_[v.leaf]) __builtin_prefetch(&b->cell[v.offset]);
+        one(std::integral_constant<int, 4>{});
+        one(std::integral_constant<int, 5>{});
     }
 
-    MarchBlock& block(std::uint32_t leaf)
+    /// The block of \p leaf (null: not reached yet; done(): given back, every active voxel frozen).
+    Block* blockOf(std::uint32_t leaf) const { return blockOf_[leaf]; }
+    const Block* done() const { return &done_; }
+    const LeafRecord<ValueT>& record(std::uint32_t leaf) const { return records_[leaf]; }
+
+    /// The block of \p leaf, allocated if there is none yet.
+    Block& block(std::uint32_t leaf)
     {
-        MarchBlock* b = blockOf_[leaf];
-        if (!b) {
-            LeafRecord<ValueT>& r = records_[leaf];
-            b = blockOf_[leaf] = arena_.make(r.speed);
-            double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-            bool nan = false;
-            for (int n = 0; n < 512; ++n) {
-                const double v = double(r.value[n]);
-                nan |= std::isnan(v);
-                lo = std::min(lo, v), hi = std::max(hi, v);
-            }
-            r.minValue = nan ? std::numeric_limits<double>::quiet_NaN() : lo;
-            r.maxValue = nan ? std::numeric_limits<double>::quiet_NaN() : hi;
-        }
+        Block* b = blockOf_[leaf];
+        if (!b) b = allocate(leaf);
         return *b;
     }
-    const MarchBlock* blockIfAny(std::uint32_t leaf) const { return blockOf_[leaf]; }
-    MarchBlock* blockOf(std::uint32_t leaf) { return blockOf_[leaf]; }
 
-    /// The frozen voxels into \p labels and \p times (\p classLabels: the label of class i).
-    void writeFrozen(openvdb::Int32Grid& labels, openvdb::FloatGrid& times, const std::vector<int>& classLabels) const
+    /// The block of the leaf of \p v if \p v is active (allocated if needed), else null.
+    Block* activeBlock(const VoxelRef& v)
+    {
+        Block* b = blockOf_[v.leaf];
+        if (b) return b;
+        if (!records_[v.leaf].active.isOn(v.offset)) return nullptr;
+        return allocate(v.leaf);
+    }
+
+    /// The label of the frozen voxel \p v (0 when it is not frozen or not reached, negative
+    /// for a boundary voxel) and, through \p time, its time.
+    std::int32_t frozenLabel(const VoxelRef& v, float& time) const
+    {
+        const Block* b = blockOf_[v.leaf];
+        if (!b) return 0;
+        if (b == &done_) {
+            const LeafRecord<ValueT>& r = records_[v.leaf];
+            time = r.time[v.offset];
+            return r.label[v.offset];
+        }
+        const MarchCell& c = b->cell[v.offset];
+        time = c.time;
+        if (c.state > 0) return c.state;
+        return isReached(c.state) ? -classLabels_[std::size_t(c.state - kBoundary)] : 0;
+    }
+
+    /// Called when the last active voxel of \p leaf's block froze: its labels and times into
+    /// the output grids, the block back to the arena.
+    void retire(std::uint32_t leaf)
+    {
+        Block* b = blockOf_[leaf];
+        auto* labelLeaf = labels_.tree().touchLeaf(leaves_[leaf]->origin());
+        auto* timeLeaf = times_.tree().touchLeaf(leaves_[leaf]->origin());
+        writeLeaf(*b, *labelLeaf, *timeLeaf);
+        records_[leaf].label = labelLeaf->buffer().data();
+        records_[leaf].time = timeLeaf->buffer().data();
+        blockOf_[leaf] = &done_;
+        arena_.giveBack(b);
+    }
+
+    /// The frozen voxels of the blocks still held into the output grids.
+    void writeFrozen()
     {
         struct Out {
-            const MarchBlock* block;
+            const Block* block;
             openvdb::Int32Tree::LeafNodeType* labels;
             openvdb::FloatTree::LeafNodeType* times;
         };
         std::vector<Out> out;
         for (std::size_t l = 0; l < leaves_.size(); ++l) {
-            const MarchBlock* b = blockOf_[l];
-            if (!b || std::none_of(b->cell, b->cell + 512, [](const MarchCell& c) { return isFrozen(c.state); })) continue;
-            out.push_back({b, labels.tree().touchLeaf(leaves_[l]->origin()), times.tree().touchLeaf(leaves_[l]->origin())});
+            const Block* b = blockOf_[l];
+            if (!b || b == &done_ ||
+                std::none_of(b->cell, b->cell + 512, [](const MarchCell& c) { return isReached(c.state); }))
+                continue;
+            out.push_back({b, labels_.tree().touchLeaf(leaves_[l]->origin()), times_.tree().touchLeaf(leaves_[l]->origin())});
         }
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, out.size()), [&](const tbb::blocked_range<std::size_t>& r) {
-            for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                const MarchBlock& b = *out[i].block;
-                std::int32_t* label = out[i].labels->buffer().data();
-                float* time = out[i].times->buffer().data();
-                openvdb::util::NodeMask<3> frozen;
-                for (openvdb::Index n = 0; n < 512; ++n) {
-                    const std::int32_t state = b.cell[n].state;
-                    if (!isFrozen(state)) continue;
-                    frozen.setOn(n);
-                    label[n] = state > 0 ? state : -classLabels[std::size_t(state - kBoundary)];
-                    time[n] = b.cell[n].time;
-                }
-                out[i].labels->setValueMask(frozen);
-                out[i].times->setValueMask(frozen);
-            }
+            for (std::size_t i = r.begin(); i != r.end(); ++i) writeLeaf(*out[i].block, *out[i].labels, *out[i].times);
         });
     }
 
 private:
+    Block* allocate(std::uint32_t leaf)
+    {
+        const LeafRecord<ValueT>& r = records_[leaf];
+        Block* b = blockOf_[leaf] = arena_.make();
+        std::copy(r.neighbour, r.neighbour + 6, b->neighbour);
+        b->remaining = r.active.countOn();
+        b->value = r.value;
+        for (int n = 0; n < 512; ++n)
+            b->cell[n] = {kUnset, r.active.isOn(n) ? 0 : kInactive, r.speed ? r.speed[n] : 0.0f, {kUnset, kUnset, kUnset}};
+        double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+        bool nan = false;
+        for (int n = 0; n < 512; ++n) {
+            const double v = double(r.value[n]);
+            nan |= std::isnan(v);
+            lo = std::min(lo, v), hi = std::max(hi, v);
+        }
+        b->minValue = nan ? std::numeric_limits<double>::quiet_NaN() : lo;
+        b->maxValue = nan ? std::numeric_limits<double>::quiet_NaN() : hi;
+        return b;
+    }
+
+    void writeLeaf(const Block& b, openvdb::Int32Tree::LeafNodeType& labels, openvdb::FloatTree::LeafNodeType& times) const
+    {
+        std::int32_t* label = labels.buffer().data();
+        float* time = times.buffer().data();
+        openvdb::util::NodeMask<3> frozen;
+        for (openvdb::Index n = 0; n < 512; ++n) {
+            const std::int32_t state = b.cell[n].state;
+            if (!isReached(state)) continue;
+            frozen.setOn(n);
+            label[n] = state > 0 ? state : -classLabels_[std::size_t(state - kBoundary)];
+            time[n] = b.cell[n].time;
+        }
+        labels.setValueMask(frozen);
+        times.setValueMask(frozen);
+    }
+
     const GridT& image_;
+    openvdb::Int32Grid& labels_;
+    openvdb::FloatGrid& times_;
+    const std::vector<int>& classLabels_;
     std::vector<const LeafT*> leaves_;
     std::unordered_map<const void*, std::uint32_t> index_;
     std::vector<LeafRecord<ValueT>> records_;
-    BlockArena arena_;
-    std::vector<MarchBlock*> blockOf_; // null until the front reaches the leaf
+    BlockArena<Block> arena_;
+    std::vector<Block*> blockOf_; // null until the front reaches the leaf, &done_ once given back
+    Block done_;                  // every voxel frozen and inactive: what a given-back block reads as
 };
 
 /// The front: a 4-ary min-heap of 8-byte keys (time bits << 32 | voxel), voxel = leaf index
@@ -410,14 +509,15 @@ private:
 /// exactly as one heap over all entries would, while most entries are only appended and
 /// sorted in small batches. When a bucket becomes the run, its stale entries (Probe::live
 /// false: the voxel is frozen or has a smaller time now) are dropped, their state fetched
-/// kAhead entries ahead; while the run is popped, Probe::prefetch fetches the neighbourhood
-/// of the voxel kAhead places ahead.
+/// kAhead entries ahead; while the run is popped, Probe::prefetchCell fetches the block
+/// header and cell of the voxel 2 kAhead places ahead and Probe::prefetch the neighbourhood
+/// of the one kAhead places ahead (it reads the header).
 template <typename Probe>
 class FrontQueue {
 public:
     static constexpr int kShift = 12;
     static constexpr std::uint32_t kWindow = 4096;
-    static constexpr std::size_t kAhead = 16;
+    static constexpr std::size_t kAhead = 32;
 
     explicit FrontQueue(Probe probe) : window_(kWindow), probe_(probe) {}
     bool empty() const { return size_ == 0; }
@@ -438,6 +538,7 @@ public:
         if (next_ == run_.size() && heap_.empty() && !refill()) return false;
         --size_;
         if (next_ < run_.size() && (heap_.empty() || run_[next_] < heap_.top())) {
+            if (next_ + 2 * kAhead < run_.size()) probe_.prefetchCell(run_[next_ + 2 * kAhead]);
             if (next_ + kAhead < run_.size()) probe_.prefetch(run_[next_ + kAhead]);
             key = run_[next_++];
         } else {
@@ -466,6 +567,7 @@ private:
         run_.swap(bucket);
         bucket.clear();
         next_ = 0;
+        for (std::size_t i = 0; i < 2 * kAhead && i < run_.size(); ++i) probe_.prefetchCell(run_[i]);
         for (std::size_t i = 0; i < kAhead && i < run_.size(); ++i) probe_.prefetch(run_[i]);
         return !run_.empty();
     }
@@ -605,7 +707,10 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
     setVolumeIndexBox(*result.arrivalTime, volumeIndexBox(image));
     result.arrivalTime->insertMeta(meta::kUnits, openvdb::StringMetadata("nm"));
 
-    MarchDomain<GridT> domain(image, speed);
+    std::vector<int> classLabels;
+    for (const auto& c : classes) classLabels.push_back(c.label);
+    MarchDomain<GridT> domain(image, speed, *result.labels, *result.arrivalTime, classLabels);
+    using Block = typename MarchDomain<GridT>::Block;
     const Vec3d h = voxelSizeNm(image);
 
     // The heap holds one live entry per timed voxel (the one whose time is the voxel's time;
@@ -613,6 +718,7 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
     // same sequence as a heap of (time, voxel, class) entries would.
     struct Probe {
         MarchDomain<GridT>* domain;
+        static VoxelRef voxel(std::uint64_t key) { return {std::uint32_t(key) >> 9, std::uint32_t(key) & 511u}; }
         void prefetchState(std::uint64_t key) const
         {
             __builtin_prefetch(&domain->blockOf(std::uint32_t(key) >> 9)->cell[key & 511u]);
@@ -622,13 +728,14 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
             const MarchCell& c = domain->blockOf(std::uint32_t(key) >> 9)->cell[key & 511u];
             return !isFrozen(c.state) && std::uint32_t(key >> 32) == FrontHeap::key(c.time, 0) >> 32;
         }
-        void prefetch(std::uint64_t key) const { domain->prefetchNeighbourhood({std::uint32_t(key) >> 9, std::uint32_t(key) & 511u}); }
+        void prefetchCell(std::uint64_t key) const { domain->prefetchCell(voxel(key)); }
+        void prefetch(std::uint64_t key) const { domain->prefetchNeighbourhood(voxel(key)); }
     };
     FrontQueue<Probe> heap(Probe{&domain});
     std::set<std::pair<std::uint32_t, std::uint32_t>> distinctSeeds;
     for (const SeedVoxel& s : seedVoxels) {
         const VoxelRef v = domain.find(s.c);
-        MarchBlock& block = domain.block(v.leaf);
+        Block& block = domain.block(v.leaf);
         const std::uint32_t packed = (v.leaf << 9) | v.offset;
         if (!distinctSeeds.insert({packed, s.classIndex}).second) continue;
         const std::int32_t tag = tentativeState(s.classIndex);
@@ -637,7 +744,7 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
             cell.state = std::max(cell.state, tag);
             continue;
         }
-        cell = {0.0f, tag};
+        cell.time = 0.0f, cell.state = tag;
         heap.push(FrontHeap::key(0.0f, packed));
     }
     std::vector<std::uint64_t> distinctSeedCount(classes.size(), 0);
@@ -645,16 +752,6 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
     // With the seeds of one class only, no voxel can have a frozen neighbour of another class.
     const bool severalFronts = std::count_if(distinctSeedCount.begin(), distinctSeedCount.end(), [](std::uint64_t n) { return n > 0; }) > 1;
 
-    // The frozen class voxel of label L at v + direction D, if any: its time.
-    auto frozenTime = [&](auto dir, const VoxelRef& v, int L, double& t) {
-        constexpr int D = decltype(dir)::value;
-        VoxelRef n;
-        if (!domain.template stepAny<D>(v, n)) return false;
-        const MarchBlock* b = domain.blockIfAny(n.leaf);
-        if (!b || b->cell[n.offset].state != L) return false; // a positive state is a frozen class voxel
-        t = double(b->cell[n.offset].time);
-        return true;
-    };
     using D0 = std::integral_constant<int, 0>;
     using D1 = std::integral_constant<int, 1>;
     using D2 = std::integral_constant<int, 2>;
@@ -662,36 +759,50 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
     using D4 = std::integral_constant<int, 4>;
     using D5 = std::integral_constant<int, 5>;
     const double inverseH2[3] = {1.0 / (h[0] * h[0]), 1.0 / (h[1] * h[1]), 1.0 / (h[2] * h[2])};
-    // The Eikonal update from the frozen class voxels of label L: per axis the smaller
-    // neighbour time, then sum_i ((T - a_i) / h_i)^2 = 1 / F^2 over the axes with a_i < T.
-    auto eikonal = [&](const VoxelRef& w, int L, double f) {
-        std::pair<double, double> a[3]; // (neighbour time, spacing)
-        int m = 0;
-        int axisOf[3];
-        auto axis = [&](auto minus, auto plus, int ax) {
-            double best = std::numeric_limits<double>::infinity(), t;
-            if (frozenTime(minus, w, L, t)) best = t;
-            if (frozenTime(plus, w, L, t)) best = std::min(best, t);
-            if (best < std::numeric_limits<double>::infinity()) axisOf[m] = ax, a[m++] = {best, h[ax]};
+    // The Eikonal update from the per-axis smaller times of the frozen neighbours of one class
+    // (+inf: none): sum_i ((T - a_i) / h_i)^2 = 1 / F^2 over the axes with a_i < T, taking the
+    // axes by increasing (a_i, h_i) and stopping at the first one with T <= a_i. Unrolled (an
+    // axis without a time sorts last and stops the sum), with the same operations in the same
+    // order as the loop over the axes it replaces, so the times are the same to the bit.
+    struct Axis {
+        double a, h, w2; // neighbour time, spacing, 1 / spacing^2
+    };
+    auto eikonal = [&](const float* axisMin, double f) {
+        Axis x[3] = {{double(axisMin[0]), h[0], inverseH2[0]},
+                     {double(axisMin[1]), h[1], inverseH2[1]},
+                     {double(axisMin[2]), h[2], inverseH2[2]}};
+        auto order = [](Axis& p, Axis& q) { // the insertion sort's compare-and-swap (stable)
+            if (q.a < p.a || (q.a == p.a && q.h < p.h)) std::swap(p, q);
         };
-        axis(D0{}, D1{}, 0);
-        axis(D2{}, D3{}, 1);
-        axis(D4{}, D5{}, 2);
-        for (int i = 1; i < m; ++i) // insertion sort of at most 3
-            for (int j = i; j > 0 && a[j] < a[j - 1]; --j) std::swap(a[j], a[j - 1]), std::swap(axisOf[j], axisOf[j - 1]);
+        order(x[0], x[1]);
+        order(x[1], x[2]);
+        order(x[0], x[1]);
+        double t = x[0].a + x[0].h / f;
+        if (t <= x[1].a) return t;
         const double invF2 = 1.0 / (f * f);
-        double t = a[0].first + a[0].second / f;
-        double sa = 0.0, sb = 0.0, sc = 0.0;
-        for (int k = 0; k < m; ++k) {
-            if (k > 0 && t <= a[k].first) break;
-            const double w2 = inverseH2[axisOf[k]]; // 1 / (h * h)
-            sa += w2, sb += a[k].first * w2, sc += a[k].first * a[k].first * w2;
-            if (k == 0) continue;
-            const double disc = sb * sb - sa * (sc - invF2);
-            if (disc < 0.0) break;
-            t = (sb + std::sqrt(disc)) / sa;
-        }
-        return t;
+        double sa = x[0].w2, sb = x[0].a * x[0].w2, sc = x[0].a * x[0].a * x[0].w2;
+        sa += x[1].w2, sb += x[1].a * x[1].w2, sc += x[1].a * x[1].a * x[1].w2;
+        double disc = sb * sb - sa * (sc - invF2);
+        if (disc < 0.0) return t;
+        t = (sb + std::sqrt(disc)) / sa;
+        if (t <= x[2].a) return t;
+        sa += x[2].w2, sb += x[2].a * x[2].w2, sc += x[2].a * x[2].a * x[2].w2;
+        disc = sb * sb - sa * (sc - invF2);
+        if (disc < 0.0) return t;
+        return (sb + std::sqrt(disc)) / sa;
+    };
+    // The per-axis smaller times of the frozen class voxels of label L around w, read from
+    // the neighbours: for a voxel whose cell holds another class's (rare: where fronts of two
+    // classes meet).
+    auto classAxisMin = [&](const VoxelRef& w, int L, float* axisMin) {
+        auto one = [&](auto dir) {
+            constexpr int D = decltype(dir)::value;
+            VoxelRef n;
+            float t;
+            if (domain.template step<D>(w, n) && domain.frozenLabel(n, t) == L) axisMin[D / 2] = std::min(axisMin[D / 2], t);
+        };
+        axisMin[0] = axisMin[1] = axisMin[2] = kUnset;
+        one(D0{}), one(D1{}), one(D2{}), one(D3{}), one(D4{}), one(D5{});
     };
 
     constexpr float kMinSpeed = 1e-30f;
@@ -699,58 +810,89 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
     Progress progress("fast marching", std::size_t(image.tree().activeVoxelCount()));
     std::size_t sinceProgress = 0;
     std::vector<std::uint64_t> voxels(classes.size(), 0), boundary(classes.size(), 0);
+    MarchCell none = {kUnset, kInactive, 0.0f, {kUnset, kUnset, kUnset}}; // what a missing neighbour reads as
     std::uint64_t key;
     while (heap.pop(key)) {
         const float time = FrontHeap::time(key);
         if (double(time) > options.maxArrivalTime) break;
-        const VoxelRef ev{std::uint32_t(key) >> 9, std::uint32_t(key) & 511u};
-        const auto& rec = domain.record(ev.leaf);
-        MarchBlock& block = *domain.blockOf(ev.leaf);
+        const VoxelRef ev = Probe::voxel(key);
+        Block& block = *domain.blockOf(ev.leaf);
         const std::uint32_t o = ev.offset;
         MarchCell& cell = block.cell[o];
-        if (isFrozen(cell.state)) continue;                                          // frozen already
+        if (isFrozen(cell.state)) continue;                                          // frozen already (or given back)
         if (std::uint32_t(key >> 32) != FrontHeap::key(cell.time, 0) >> 32) continue; // stale
         const std::uint32_t classIndex = std::uint32_t(-cell.state - 1);
         const SegmentClass& k = classes[classIndex];
         const int K = k.label;
         bool isBoundary = false;
-        if (!rec.inside(k.minIntensity, k.maxIntensity)) {
-            const double value = double(rec.value[o]);
+        if (!block.inside(k.minIntensity, k.maxIntensity)) {
+            const double value = double(block.value[o]);
             isBoundary = !(value >= k.minIntensity && value <= k.maxIntensity);
         }
         if (!isBoundary && severalFronts) {
             auto otherClass = [&](auto dir) {
-                constexpr int D = decltype(dir)::value;
                 VoxelRef n;
-                if (!domain.template stepAny<D>(ev, n)) return false;
-                const MarchBlock* b = domain.blockIfAny(n.leaf);
-                return b && b->cell[n.offset].state > 0 && b->cell[n.offset].state != K;
+                float t;
+                if (!MarchDomain<GridT>::template step<decltype(dir)::value>(ev, block.neighbour, n)) return false;
+                const std::int32_t label = domain.frozenLabel(n, t);
+                return label > 0 && label != K;
             };
             isBoundary = otherClass(D0{}) || otherClass(D1{}) || otherClass(D2{}) || otherClass(D3{}) ||
                          otherClass(D4{}) || otherClass(D5{});
         }
         cell.state = isBoundary ? kBoundary + std::int32_t(classIndex) : K;
         if (++sinceProgress == 4096) progress.advance(sinceProgress), sinceProgress = 0;
+        const bool lastOfBlock = --block.remaining == 0;
         if (isBoundary) {
             ++boundary[classIndex];
+            if (lastOfBlock) domain.retire(ev.leaf);
             continue;
         }
         ++voxels[classIndex];
         const std::int32_t tag = tentativeState(classIndex);
-        auto update = [&](auto dir) {
+        const double speedHere = double(std::max(cell.speed, kMinSpeed)); // for the node-weighted update
+        // First the 6 neighbours' cells and states: six independent loads, issued before any
+        // branch on what they hold (a missing or inactive neighbour reads as a frozen cell).
+        MarchCell* nc[6];
+        std::uint32_t nkey[6];
+        std::int32_t ns[6];
+        auto gather = [&](auto dir) {
             constexpr int D = decltype(dir)::value;
             VoxelRef w;
-            if (!domain.template step<D>(ev, w)) return;
-            MarchBlock& wb = domain.block(w.leaf);
-            MarchCell& wc = wb.cell[w.offset];
-            if (isFrozen(wc.state)) return;
-            const double t = eikonalUpdate
-                ? eikonal(w, K, std::max(wb.speed[w.offset], kMinSpeed))
-                : double(time) + h[D / 2] / double(std::max(block.speed[o], kMinSpeed));
+            Block* wb = nullptr;
+            if (MarchDomain<GridT>::template step<D>(ev, block.neighbour, w))
+                wb = w.leaf == ev.leaf ? &block : domain.activeBlock(w);
+            nc[D] = wb ? &wb->cell[w.offset] : &none;
+            nkey[D] = (w.leaf << 9) | w.offset;
+            ns[D] = nc[D]->state;
+        };
+        gather(D0{}), gather(D1{}), gather(D2{}), gather(D3{}), gather(D4{}), gather(D5{});
+        auto update = [&](auto dir) {
+            constexpr int D = decltype(dir)::value;
+            if (isFrozen(ns[D])) return; // frozen, inactive, missing, or in a given-back block
+            MarchCell& wc = *nc[D];
+            double t;
+            if (!eikonalUpdate) {
+                t = double(time) + h[D / 2] / speedHere;
+            } else if (ns[D] == tag || ns[D] == 0) {
+                // This class's times are in the cell (none yet when unreached). When this voxel
+                // does not lower its axis's time (a voxel frozen earlier on the other side
+                // did), the update is the one made when the times last changed: no new time.
+                float& m = wc.axisMin[D / 2];
+                if (!(time < m)) return;
+                m = time;
+                t = eikonal(wc.axisMin, std::max(wc.speed, kMinSpeed));
+            } else { // the cell holds another class's times: this class's from the neighbours
+                float axisMin[3];
+                classAxisMin(Probe::voxel(nkey[D]), K, axisMin);
+                t = eikonal(axisMin, std::max(wc.speed, kMinSpeed));
+                const float tf = float(std::min(t, double(std::numeric_limits<float>::max())));
+                if (tf < wc.time) std::copy(axisMin, axisMin + 3, wc.axisMin); // this class takes the cell
+            }
             const float tf = float(std::min(t, double(std::numeric_limits<float>::max())));
             if (!(tf < wc.time)) return; // +inf while unset
-            wc = {tf, tag};
-            heap.push(FrontHeap::key(tf, (w.leaf << 9) | w.offset));
+            wc.time = tf, wc.state = tag;
+            heap.push(FrontHeap::key(tf, nkey[D]));
         };
         update(D0{});
         update(D1{});
@@ -758,14 +900,13 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
         update(D3{});
         update(D4{});
         update(D5{});
+        if (lastOfBlock) domain.retire(ev.leaf);
     }
     progress.advance(sinceProgress);
 
-    // The frozen voxels into the output grids (voxels left in the heap after
-    // maxArrivalTime are dropped).
-    std::vector<int> classLabels;
-    for (const auto& c : classes) classLabels.push_back(c.label);
-    domain.writeFrozen(*result.labels, *result.arrivalTime, classLabels);
+    // The frozen voxels of the blocks still held into the output grids (voxels left in the
+    // heap after maxArrivalTime are dropped).
+    domain.writeFrozen();
 
     const double voxelVolume = h.x() * h.y() * h.z();
     for (std::size_t c = 0; c < classes.size(); ++c) {
