@@ -70,7 +70,8 @@ target_link_libraries(myomesh_mesh PUBLIC myomesh_core OpenMeshCore ${TETGEN_LIB
 add_library(myomesh_surface STATIC
   mesh/mesh_topology.cc
   mesh/extract_surface.cc
-  mesh/voxelize_mesh.cc)
+  mesh/voxelize_mesh.cc
+  mesh/fade_density_near_mesh.cc)
 target_link_libraries(myomesh_surface PUBLIC myomesh_mesh)
 
 # Feature-preserving quality improvement (GAMer-style smoothing, flips, coarsening, refinement).

@@ -8,6 +8,7 @@
 #include "core/error.h"
 #include "core/volume.h"
 #include "mesh/extract_surface.h"
+#include "mesh/fade_density_near_mesh.h"
 #include "mesh/improve_mesh.h"
 #include "mesh/mesh_file.h"
 #include "mesh/mesh_quality.h"
@@ -406,3 +407,29 @@ TEST(VoxelizeChain, SingleTTImprovedDirectly)
 }
 
 } // namespace
+
+// fadeDensityNearMesh against the analytic distance to a sphere: 0 inside and within the
+// inner margin, unchanged beyond the outer one, linear between (to the mesh's chord error).
+TEST(FadeDensityNearMesh, FollowsTheDistanceToASphere)
+{
+    const double voxel = 1.0, radius = 10.0;
+    auto density = openvdb::FloatGrid::create(0.0f);
+    density->setTransform(myomesh::makeTransformNm(openvdb::Vec3d(voxel)));
+    density->tree().fill(openvdb::CoordBBox(openvdb::Coord(-20), openvdb::Coord(20)), 2.0f, true);
+    density->tree().voxelizeActiveTiles();
+    const myomesh::TriangleMesh sphere = myomesh::sphereMesh(myomesh::Vec3(0, 0, 0), radius, 5);
+    const myomesh::FadeNearMeshReport report = myomesh::fadeDensityNearMesh(*density, sphere);
+    EXPECT_GT(report.zeroedVoxels, 4000u); // the ball of radius 11.5: 6371 voxels
+    std::uint64_t checked = 0;
+    for (auto it = density->cbeginValueOn(); it; ++it) {
+        const double d = it.getCoord().asVec3d().length() - radius; // signed distance, voxels
+        const double expected = 2.0 * std::clamp((d - 1.5) / (2.5 - 1.5), 0.0, 1.0);
+        if (std::abs(d - 1.5) < 0.1 || std::abs(d - 2.5) < 0.1) continue; // the kinks, within chord error
+        ASSERT_NEAR(*it, expected, 0.1) << it.getCoord();
+        ++checked;
+    }
+    EXPECT_GT(checked, 60000u);
+    // Bad margins are errors.
+    EXPECT_THROW(myomesh::fadeDensityNearMesh(*density, sphere, {2.0, 1.0}), myomesh::Error);
+    EXPECT_THROW(myomesh::fadeDensityNearMesh(*density, myomesh::TriangleMesh{}), myomesh::Error);
+}

@@ -162,11 +162,13 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
             stage("ttubule_density", "density", {"ttubule.pqr"}, "ttubule_density.vdb", {{"fit-to", "@labels.vdb"}, {"label", 1}}),
             stage("jsr_density", "density", {"jsr.pqr"}, "jsr_density.vdb", {{"fit-to", "@labels.vdb"}, {"label", 2}}),
             stage("ttubule_surface", "surface", {"ttubule_density.vdb"}, "ttubule_surface.off", {{"name", "ttubule"}}),
-            stage("jsr_surface", "surface", {"jsr_density.vdb"}, "jsr_surface.off", {{"name", "jsr"}}),
             // Coarsening flat regions to twice the isosurface's mean edge keeps the volume
             // (0.01 %) and the angles and halves TetGen's work: 200 k tetrahedra instead of 325 k.
             stage("ttubule_improve", "improve", {"ttubule_surface.off"}, "ttubule.off",
                   {{"name", "ttubule"}, {"min-iterations", 3}, {"iterations", 4}, {"coarsen", 0.0}}),
+            // Where the segmented jSR touches the T-tubule the two blob models overlap; the jSR
+            // density fades out near the T-tubule's surface so that TetGen gets them apart.
+            stage("jsr_surface", "surface", {"jsr_density.vdb"}, "jsr_surface.off", {{"name", "jsr"}, {"outside", "@ttubule.off"}}),
             stage("jsr_improve", "improve", {"jsr_surface.off"}, "jsr.off",
                   {{"name", "jsr"}, {"min-iterations", 3}, {"iterations", 4}, {"coarsen", 0.0}}),
             stage("ttubule_mdl", "convert", {"ttubule.off"}, "ttubule.mdl", {{"name", "ttubule"}}),

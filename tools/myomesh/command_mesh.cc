@@ -6,6 +6,7 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "mesh/extract_surface.h"
+#include "mesh/fade_density_near_mesh.h"
 #include "mesh/improve_mesh.h"
 #include "mesh/mesh_file.h"
 #include "mesh/mesh_quality.h"
@@ -50,7 +51,7 @@ void printQualityText(const MeshQuality& q, const char* label)
 }
 
 struct SurfaceArgs {
-    std::string input, output, name;
+    std::string input, output, name, outside;
     std::optional<double> iso, targetVolume;
     double adaptivity = 0.0, minComponentFraction = 1e-2;
     bool keepVoids = false, noFit = false;
@@ -65,6 +66,8 @@ void runSurface(const SurfaceArgs& a, const CommonFlags& flags)
     const VolumePtr volume = readVolume(a.input, read);
     const auto density = openvdb::gridPtrCast<openvdb::FloatGrid>(volume);
     if (!density) throw Error(a.input, "not a float density grid");
+    FadeNearMeshReport faded;
+    if (!a.outside.empty()) faded = fadeDensityNearMesh(*density, readMesh(a.outside), {}, a.outside);
     SurfaceOptions o;
     o.isovalue = a.iso;
     o.adaptivity = a.adaptivity;
@@ -86,6 +89,11 @@ void runSurface(const SurfaceArgs& a, const CommonFlags& flags)
     j["removed_components"] = report.removedComponents;
     j["removed_voids"] = report.removedVoids;
     j["removed_volume"] = report.removedVolume;
+    if (!a.outside.empty()) {
+        j["outside"] = a.outside;
+        j["outside_faded_voxels"] = faded.fadedVoxels;
+        j["outside_zeroed_voxels"] = faded.zeroedVoxels;
+    }
     j["seconds"] = secondsSince(start);
     if (flags.json) printJson(j);
     else if (!isQuiet()) {
@@ -229,6 +237,9 @@ std::vector<Command> addMeshCommands(CLI::App& app, CommonFlags& flags)
     surface->add_option("--target-volume", s->targetVolume, "Refine the isovalue until the mesh encloses this volume (nm^3)");
     surface->add_flag("--no-fit", s->noFit, "Ignore the target volume the density records (from density --fit-to)");
     surface->add_option("--name", s->name, "Surface name (MDL object, VTK title)");
+    surface->add_option("--outside", s->outside,
+                        "Keep the surface clear of this closed surface mesh: the density fades to 0 inside it and "
+                        "within 1.5 voxels of it (unchanged beyond 2.5)");
     addCommonFlags(*surface, flags);
 
     auto i = std::make_shared<ImproveArgs>();
