@@ -246,6 +246,21 @@ TEST(CliRun, BadConfigurationsNameTheKeyBeforeAnyWork)
     EXPECT_TRUE(fs::exists(dir.file("good/b.vdb")));
     EXPECT_TRUE(fs::exists(dir.file("good/report.md")));
 
+    // --set changes a stage's option (recorded in the manifest); bad assignments name themselves.
+    const CommandResult set = runMyomesh("run " + q(good) + " -o " + q(dir.file("set")) + " --quiet --set smooth.radius=1");
+    EXPECT_EQ(set.exitCode, 0) << set.err;
+    std::ifstream setManifest(dir.file("set/manifest.json"));
+    EXPECT_EQ(json::parse(setManifest)["configuration"]["stages"][0]["options"]["radius"], 1);
+    for (const auto& [assignment, expected] : std::vector<std::pair<std::string, std::string>>{
+             {"nostage.radius=1", "no stage 'nostage' (stages: smooth)"},
+             {"smooth.radius", "expected STAGE.OPTION=VALUE"},
+             {"smooth.radius=many", "radius"}}) {
+        const CommandResult bad = runMyomesh("run " + q(good) + " -o " + q(dir.file("bad_set")) + " --set " + q(assignment));
+        EXPECT_EQ(bad.exitCode, 1) << assignment;
+        EXPECT_NE(bad.err.find(expected), std::string::npos) << assignment << ": " << bad.err;
+        EXPECT_FALSE(fs::exists(dir.file("bad_set/b.vdb"))) << assignment;
+    }
+
     // A stage that fails at run time ends the run with a clear error; the earlier stages'
     // files, the manifest (naming the failed stage) and the report stay.
     const std::string failing = write("failing.json",

@@ -28,9 +28,9 @@ FadeNearMeshReport fadeDensityNearMesh(openvdb::FloatGrid& density, const Triang
     const std::vector<openvdb::Vec4I> quads;
     // The band reaches past the outer margin outside; deeper inside, the sign fill gives
     // negative tiles, which weigh 0 as well.
-    const float band = float(options.outerVoxels + 2.0);
+    const float band = float(options.outerVoxels + 1.0);
     const openvdb::FloatGrid::Ptr sdf = openvdb::tools::meshToSignedDistanceField<openvdb::FloatGrid>(
-        xform, points, triangles, quads, band, 2.0f);
+        xform, points, triangles, quads, band, 1.0f);
     const double dx = xform.voxelSize()[0]; // the SDF is in world units of the density's voxels
     const double inner = options.innerVoxels * dx, outer = options.outerVoxels * dx;
 

@@ -199,6 +199,27 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
     return p;
 }
 
+void setStageOptions(PipelineConfig& config, const std::vector<std::string>& assignments)
+{
+    for (const std::string& a : assignments) {
+        const std::size_t dot = a.find('.'), eq = a.find('=');
+        if (dot == std::string::npos || eq == std::string::npos || dot > eq || dot == 0 || eq == dot + 1)
+            throw Error("--set", "'" + a + "': expected STAGE.OPTION=VALUE, e.g. preprocess.rate=0");
+        const std::string stageName = a.substr(0, dot), key = a.substr(dot + 1, eq - dot - 1), text = a.substr(eq + 1);
+        auto stage = std::find_if(config.stages.begin(), config.stages.end(),
+                                  [&](const StageSpec& st) { return st.name == stageName; });
+        if (stage == config.stages.end()) {
+            std::string names;
+            for (const StageSpec& st : config.stages) names += (names.empty() ? "" : ", ") + st.name;
+            throw Error("--set", "'" + a + "': no stage '" + stageName + "' (stages: " + names + ")");
+        }
+        json value = json::parse(text, nullptr, false);
+        if (value.is_discarded() || !(value.is_number() || value.is_boolean() || value.is_null())) value = text;
+        if (value.is_null()) stage->options.erase(key);
+        else stage->options[key] = value;
+    }
+}
+
 json pipelineConfigJson(const PipelineConfig& config)
 {
     json j;

@@ -50,6 +50,12 @@ PipelineConfig readPipelineConfig(const std::string& path);
 /// The paper's two recipes: "em-dyad" (sections 3.1, 4.1-4.2) and "lm-network" (3.2, 4.3).
 PipelineConfig presetPipeline(const std::string& preset, const std::string& input);
 
+/// Applies `STAGE.OPTION=VALUE` assignments (run --set): VALUE is JSON where it parses as a
+/// number, true/false or null (null removes the option, false drops a flag), a string
+/// otherwise ("@file" for a run-folder file). Errors (subject "--set") name the assignment:
+/// no '.' or '=', an unknown stage (with the stage names).
+void setStageOptions(PipelineConfig& config, const std::vector<std::string>& assignments);
+
 /// The configuration as JSON (for the manifest and for rerunning).
 nlohmann::json pipelineConfigJson(const PipelineConfig& config);
 

@@ -34,6 +34,7 @@ struct RunArgs {
     std::vector<std::string> stages;
     std::string from;
     std::vector<double> voxelSize;
+    std::vector<std::string> set;
 };
 
 /// Parses a stage's arguments with the real subcommand parsers, so a bad option, a wrong
@@ -149,6 +150,7 @@ void runRun(const RunArgs& a, const CommonFlags& flags)
         const openvdb::Vec3d v = voxelSizeFromList(a.voxelSize, "--voxel-size");
         config.inputVoxelSizeNm = {v.x(), v.y(), v.z()};
     }
+    setStageOptions(config, a.set);
     const std::string dir = fs::absolute(a.output).lexically_normal().string();
     for (const StageSpec& stage : config.stages) checkStageArguments(stage, stageArguments(stage, config, dir));
 
@@ -200,6 +202,7 @@ Command addRunCommand(CLI::App& app, CommonFlags& flags)
         ->check(CLI::IsMember({"em-dyad", "lm-network"}));
     sub->add_option("--stage", a->stages, "Rerun only these stages from the files in the run folder")->delimiter(',');
     sub->add_option("--from", a->from, "Rerun from this stage on");
+    sub->add_option("--set", a->set, "Change a stage's option: STAGE.OPTION=VALUE (repeatable; VALUE null removes it)");
     sub->add_option("--voxel-size", a->voxelSize, "Voxel size of the input in nm, X,Y,Z or one value (for files that do not store it)")
         ->delimiter(',')->expected(1, 3);
     addCommonFlags(*sub, flags);
