@@ -11,6 +11,7 @@
 #include <signal.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
+#include <malloc.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -765,6 +766,12 @@ TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double time
         ::dup2(log[1], STDOUT_FILENO);
         ::dup2(log[1], STDERR_FILENO);
         ::close(log[1]);
+        // TetGen allocates millions of small blocks: in the main malloc arena, grown in big
+        // steps and never trimmed, rather than in a thread arena grown by mprotect a page
+        // range at a time (about a tenth of its time on a VM).
+        ::mallopt(M_ARENA_MAX, 1);
+        ::mallopt(M_TOP_PAD, 64 << 20);
+        ::mallopt(M_TRIM_THRESHOLD, 512 << 20);
         // A fresh thread has no exception handlers above it (the caller's, e.g. a test
         // framework's catch-all, would make TetGen's throw unwind; see childTerminate).
         std::thread worker([&] { runChild(plc, switches, result[1], fault); });
