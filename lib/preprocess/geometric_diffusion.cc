@@ -264,9 +264,8 @@ void normaliseFluxes(float* num, const float* den2, int count)
 // Fluxes on the faces that bound the leaf's voxels: the face between p and p + e_a for
 // p_a in [kPad-1, kPad+7], the other coordinates in the leaf. First the numerator
 // (D_f g_f)_a and |g_f|^2 + eps^2 per face, then the division in SIMD lanes per z row.
-void computeFluxes(Workspace& w, const std::uint8_t* on, const Params& p)
+void computeFluxes(Workspace& w, const float* phi, const std::uint8_t* on, const Params& p)
 {
-    const float* phi = w.phi.data();
     const float *dxx = w.d[0].data(), *dxy = w.d[1].data(), *dxz = w.d[2].data(), *dyy = w.d[3].data(),
                 *dyz = w.d[4].data(), *dzz = w.d[5].data();
     float* den2 = w.t1.data(); // free scratch by now
@@ -335,9 +334,14 @@ void stepLeaf(const openvdb::FloatGrid::ConstAccessor& acc, const openvdb::Coord
 {
     w.block.gather(acc, origin);
     const std::uint8_t* on = w.block.active();
-    std::copy(w.block.values(), w.block.values() + kCells, w.phi.begin());
-    if (!w.block.allActive()) fillInactive(w);
-    const float* phi = w.phi.data();
+    // phi: the block itself when every voxel of it is active, else a copy with the inactive
+    // voxels filled in.
+    const float* phi = w.block.values();
+    if (!w.block.allActive()) {
+        std::copy(w.block.values(), w.block.values() + kCells, w.phi.begin());
+        fillInactive(w);
+        phi = w.phi.data();
+    }
 
     // S: one B-spline value pass along each axis, valid on [1, kN-2]^3.
     apply<Filter::Value>(phi, w.t1.data(), kSZ, 0, kN - 1, 0, kN - 1, 1, kN - 2);
@@ -358,7 +362,7 @@ void stepLeaf(const openvdb::FloatGrid::ConstAccessor& acc, const openvdb::Coord
 
     computeTensors(w, p);
 
-    computeFluxes(w, on, p);
+    computeFluxes(w, phi, on, p);
 
     const int l0 = kPad, l1 = kPad + 7;
     // |grad phi| at the leaf's voxels from the B-spline gradient stencils (separable:

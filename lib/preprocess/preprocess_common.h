@@ -124,6 +124,16 @@ public:
                     if (const LeafT* leaf = acc.probeConstLeaf(leafOrigin)) {
                         const ValueT* data = leaf->buffer().data();
                         const auto& vm = leaf->getValueMask();
+                        if (vm.isOn()) { // the common case in dense data: rows, no mask tests
+                            for (int x = x0; x <= x1; ++x)
+                                for (int y = y0; y <= y1; ++y) {
+                                    const openvdb::Index off = ((x - lx) << 6) | ((y - ly) << 3) | (z0 - lz);
+                                    const size_t b = index(x - lo.x(), y - lo.y(), z0 - lo.z());
+                                    std::copy(data + off, data + off + nz, values_.begin() + std::ptrdiff_t(b));
+                                    std::fill_n(active_.begin() + std::ptrdiff_t(b), nz, std::uint8_t(1));
+                                }
+                            continue;
+                        }
                         for (int x = x0; x <= x1; ++x)
                             for (int y = y0; y <= y1; ++y) {
                                 const openvdb::Index off = ((x - lx) << 6) | ((y - ly) << 3) | (z0 - lz);
