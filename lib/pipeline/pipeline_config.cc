@@ -187,7 +187,7 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
             stage("density", "density", {"network.pqr"}, "network_density.vdb", {{"voxel-size", 40.0}}),
             stage("surface", "surface", {"network_density.vdb"}, "network_surface.off", {{"name", "ttubule"}}),
             // Coarsening to 100 nm edges (8 around a 250 nm tube) where the surface bends by at
-            // most 25 degrees keeps the volume (2e-5) and cuts the triangles 2.8x, TetGen's time 7x.
+            // most 25 degrees keeps the volume (2e-5) and cuts the triangles 2.8x and the tetrahedra 2.4x.
             stage("improve", "improve", {"network_surface.off"}, "network.off",
                   {{"name", "ttubule"}, {"min-iterations", 3}, {"iterations", 6}, {"coarsen", 100.0}, {"coarsen-flatness", 25.0}}),
             stage("mdl", "convert", {"network.off"}, "network.mdl", {{"name", "ttubule"}}),
