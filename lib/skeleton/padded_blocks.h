@@ -10,6 +10,7 @@
 /// Only blocks holding voxels are stored; a table of block slots spans their bounding box
 /// padded by one block, and each block lists its 26 neighbours' slots (-1: no voxels there).
 /// The 3x3x3 neighbourhood word: bit (dx+1) + 3 (dy+1) + 9 (dz+1), the centre is bit 13.
+#include "skeleton/active_tiles.h"
 #include "skeleton/bit_ops.h"
 
 #include <openvdb/openvdb.h>
@@ -38,17 +39,7 @@ public:
         std::vector<openvdb::CoordBBox> tiles;
         for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf)
             if (!leaf->isEmpty()) origins.push_back(leaf->origin()), leaves.push_back(&*leaf);
-        auto it = grid.tree().cbeginValueOn();
-        it.setMaxDepth(it.getLeafDepth() - 1); // tiles only, not every voxel
-        for (; it; ++it) {
-            if (it.isVoxelValue()) continue;
-            openvdb::CoordBBox box;
-            it.getBoundingBox(box);
-            tiles.push_back(box);
-            for (int z = box.min().z(); z <= box.max().z(); z += 8)
-                for (int y = box.min().y(); y <= box.max().y(); y += 8)
-                    for (int x = box.min().x(); x <= box.max().x(); x += 8) origins.push_back(Coord(x, y, z));
-        }
+        collectActiveTiles(grid.tree(), tiles, origins);
         std::sort(origins.begin(), origins.end(), [](const Coord& a, const Coord& b) {
             return a.z() != b.z() ? a.z() < b.z() : a.y() != b.y() ? a.y() < b.y() : a.x() < b.x();
         });
@@ -79,10 +70,7 @@ public:
             }
         });
         for (const auto& box : tiles)
-            for (int z = box.min().z(); z <= box.max().z(); z += 8)
-                for (int y = box.min().y(); y <= box.max().y(); y += 8)
-                    for (int x = box.min().x(); x <= box.max().x(); x += 8)
-                        std::fill_n(&words[std::size_t(slotOf(Coord(x, y, z))) * 8], 8, ~std::uint64_t(0));
+            forEachBlockOf(box, [&](const Coord& o) { std::fill_n(&words[std::size_t(slotOf(o)) * 8], 8, ~std::uint64_t(0)); });
         rows_.assign(n * kStride, 0);
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t b = r.begin(); b != r.end(); ++b)

@@ -8,6 +8,7 @@
 /// 512 voxels of its padded bounding box).
 ///
 /// The 3x3x3 neighbourhood of a voxel is a 27-bit word: bit (dx+1) + 3 (dy+1) + 9 (dz+1).
+#include "skeleton/active_tiles.h"
 #include "skeleton/bit_ops.h"
 
 #include <openvdb/openvdb.h>
@@ -44,17 +45,7 @@ public:
             if (leaf->onVoxelCount()) origins.push_back(leaf->origin());
         // Active tiles: every voxel of the tile is on.
         std::vector<openvdb::CoordBBox> tiles;
-        auto it = grid.tree().cbeginValueOn();
-        it.setMaxDepth(it.getLeafDepth() - 1); // tiles only, not every voxel
-        for (; it; ++it)
-            if (!it.isVoxelValue()) {
-                openvdb::CoordBBox box;
-                it.getBoundingBox(box);
-                tiles.push_back(box);
-                for (int z = box.min().z(); z <= box.max().z(); z += 8)
-                    for (int y = box.min().y(); y <= box.max().y(); y += 8)
-                        for (int x = box.min().x(); x <= box.max().x(); x += 8) origins.push_back(Coord(x, y, z));
-            }
+        collectActiveTiles(grid.tree(), tiles, origins);
         allocate(origins);
         // Leaves fill their own blocks (one block per leaf: both are 8^3, aligned): parallel.
         std::vector<const typename GridT::TreeType::LeafNodeType*> leaves;
