@@ -193,6 +193,9 @@ TEST(CliRun, LmNetworkPresetOnThePhantom)
     EXPECT_NEAR(j["against_truth"]["ttubule"]["mesh_vs_truth_percent"].get<double>(), 0.0, 2.0);
     EXPECT_GT(j["network"]["branches"].get<int>(), 10);
     EXPECT_GT(j["tetrahedral"]["tetrahedra"].get<int>(), 1000);
+    // Fig. 4H: the tubes (surface 1, region 2) are empty; only the bounding region is meshed.
+    ASSERT_EQ(j["tetrahedral"]["regions"].size(), 1u);
+    EXPECT_EQ(j["tetrahedral"]["regions"][0]["id"], 1);
     EXPECT_TRUE(fs::exists(dir.file("run/network_orientation.svg")));
 }
 

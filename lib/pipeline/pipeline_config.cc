@@ -173,8 +173,12 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
                   {{"name", "jsr"}, {"min-iterations", 3}, {"iterations", 4}, {"coarsen", 0.0}}),
             stage("ttubule_mdl", "convert", {"ttubule.off"}, "ttubule.mdl", {{"name", "ttubule"}}),
             stage("jsr_mdl", "convert", {"jsr.off"}, "jsr.mdl", {{"name", "jsr"}}),
-            // Fig. 4H: cytosol between the bounding sphere and the membranes, the T-tubule lumen left empty.
-            stage("tetmesh", "tetmesh", {"ttubule.off", "jsr.off"}, "dyad.vtu", {{"bound-sphere", 2.0}, {"hole", 1}}),
+            // Fig. 4H: cytosol between the bounding sphere and the membranes, the T-tubule lumen
+            // left empty. The improved surfaces are kept as they are (TetGen -Y): the volume
+            // mesh's membranes are the MDL's triangles, and TetGen, which otherwise splits the
+            // surfaces 2-3x to meet its quality bound next to them, does a third of the work.
+            stage("tetmesh", "tetmesh", {"ttubule.off", "jsr.off"}, "dyad.vtu",
+                  {{"bound-sphere", 2.0}, {"hole", 1}, {"preserve-surface", true}}),
         };
     } else if (preset == "lm-network") {
         p.stages = {
@@ -191,7 +195,10 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
             stage("improve", "improve", {"network_surface.off"}, "network.off",
                   {{"name", "ttubule"}, {"min-iterations", 3}, {"iterations", 6}, {"coarsen", 100.0}, {"coarsen-flatness", 25.0}}),
             stage("mdl", "convert", {"network.off"}, "network.mdl", {{"name", "ttubule"}}),
-            stage("tetmesh", "tetmesh", {"network.off"}, "network.vtu", {{"bound-sphere", 1.5}}),
+            // Section 3.2 / Fig. 4G-H: tetrahedra between the bounding sphere and the network, the
+            // tubes empty; the improved surface kept as it is (see em-dyad).
+            stage("tetmesh", "tetmesh", {"network.off"}, "network.vtu",
+                  {{"bound-sphere", 1.5}, {"hole", 1}, {"preserve-surface", true}}),
         };
     } else {
         throw Error("--preset", "unknown preset '" + preset + "' (em-dyad or lm-network)");
