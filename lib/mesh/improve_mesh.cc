@@ -251,22 +251,35 @@ std::size_t Improver::flipPass()
 {
     const double ridgeCos = std::cos(o_.featureAngleDeg * kDeg);
     std::size_t flips = 0;
+    // An edge's test reads its two faces, the valences of its ends and whether its opposite
+    // vertices are joined; a flip of (a, b) into (c, d) changes those only for the edges of
+    // the faces around a, b, c and d. Later passes test just the edges marked so since their
+    // last test, which gives the same flips in the same order as testing every edge again.
+    std::vector<char> dirty(mesh_.n_edges(), 1);
+    auto markAround = [&](VH v) {
+        for (auto f = mesh_.cvf_iter(v); f.is_valid(); ++f)
+            for (auto e = mesh_.cfe_iter(*f); e.is_valid(); ++e) dirty[static_cast<std::size_t>(e->idx())] = 1;
+    };
     for (int pass = 0; pass < 8; ++pass) {
         std::size_t flipsThisPass = 0;
         for (EH e : mesh_.edges()) {
-            if (mesh_.status(e).deleted() || !mesh_.is_flip_ok(e)) continue;
+            char& mark = dirty[static_cast<std::size_t>(e.idx())];
+            if (!mark) continue;
+            mark = 0;
+            if (mesh_.status(e).deleted() || mesh_.is_boundary(e)) continue;
             const HH h0 = mesh_.halfedge_handle(e, 0), h1 = mesh_.halfedge_handle(e, 1);
             const FH f0 = mesh_.face_handle(h0), f1 = mesh_.face_handle(h1);
             if (mesh_.property(marker_, f0) != mesh_.property(marker_, f1)) continue;
             const VH va = mesh_.from_vertex_handle(h0), vb = mesh_.to_vertex_handle(h0);
             const VH vc = mesh_.to_vertex_handle(mesh_.next_halfedge_handle(h0));
             const VH vd = mesh_.to_vertex_handle(mesh_.next_halfedge_handle(h1));
-            if (mesh_.valence(va) <= 3 || mesh_.valence(vb) <= 3) continue;
+            // The quality test first: it is the cheapest and rejects most edges.
             const Vec3 a = P(va), b = P(vb), c = P(vc), d = P(vd);
             const double oldQ = std::min(scale_.triangle(a, b, c), scale_.triangle(b, a, d));
             if (oldQ >= 1.5) continue; // both well inside the target: not worth a flip
             const double newQ = std::min(scale_.triangle(a, d, c), scale_.triangle(d, b, c));
             if (!(newQ > oldQ + 1e-9)) continue;
+            if (!mesh_.is_flip_ok(e) || mesh_.valence(va) <= 3 || mesh_.valence(vb) <= 3) continue;
             const Vec3 n0 = faceCross(a, b, c), n1 = faceCross(b, a, d);
             const Vec3 m0 = faceCross(a, d, c), m1 = faceCross(d, b, c);
             const double oldArea = n0.norm() + n1.norm(), newArea = m0.norm() + m1.norm();
@@ -278,6 +291,7 @@ std::size_t Improver::flipPass()
                 OpenMesh::dot(m0, m1) < ridgeCos * m0.norm() * m1.norm())
                 continue;
             mesh_.flip(e);
+            for (VH v : {va, vb, vc, vd}) markAround(v);
             ++flipsThisPass;
         }
         flips += flipsThisPass;
