@@ -219,11 +219,13 @@ TEST(FastMarching, CompetingFrontsSplitAlongTheBisector)
         const double s = n.dot(it.getCoord().asVec3d()) - mid; // signed distance to the bisector
         if (*it == 1) { EXPECT_LE(s, 1.0) << it.getCoord(); }
         if (*it == 2) { EXPECT_GE(s, -1.0) << it.getCoord(); }
-        if (*it < 0) { EXPECT_LE(std::abs(s), 1.5) << it.getCoord(); } // next to the other class
         wrong += (*it == 1 && s > 0.5) || (*it == 2 && s < -0.5);
     }
+    // Every voxel goes to the front that reaches it first: no boundary voxels between two
+    // classes whose ranges admit everything.
     EXPECT_EQ(r.reachedVoxels, 41u * 31u * 31u);
-    EXPECT_GT(r.boundaryVoxels, 0u);
+    EXPECT_EQ(r.boundaryVoxels, 0u);
+    EXPECT_EQ(r.classes[0].voxels + r.classes[1].voxels, 41u * 31u * 31u);
     EXPECT_EQ(components(*r.labels, 1), 1);
     EXPECT_EQ(components(*r.labels, 2), 1);
     std::cout << "[ compete  ] voxels more than half a voxel on the wrong side: " << wrong << "\n";
@@ -265,6 +267,72 @@ TEST(FastMarching, IntensityRangeAndEdgesStopTheFront)
     auto speed = fastMarchingSpeed(*image, 0.1);
     EXPECT_NEAR(speed->tree().getValue(Coord(10, 5, 5)), std::exp(-12.75), 1e-7);
     EXPECT_NEAR(speed->tree().getValue(Coord(15, 5, 5)), 1.0, 1e-7);
+}
+
+TEST(FastMarching, ThinSheetBetweenTwoClassesKeepsItsVolume)
+{
+    // A sheet 4.6 voxels thick (the EM phantom's jSR: 16 nm at 3.5 nm) between a bright and a
+    // dark class, inclined to the grid, the image blurred with sigma = 1 voxel; each class's
+    // range ends at the midpoints of the levels (where a blurred edge is). The truth: the voxel
+    // centres within the slab. Where a front of an outer class reaches one of the sheet's edge
+    // voxels first, the voxel is still the sheet's (the old rule froze it as that class's
+    // boundary voxel), and the sheet's voxels next to the outer classes count.
+    const Vec3d n = Vec3d(1.0, 0.35, 0.2).unit(), centre(20.0, 12.0, 12.0);
+    const double half = 2.3;
+    auto distance = [&](int i, int j, int k) { return n.dot(Vec3d(i, j, k) - centre); };
+    auto phi = [](double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); };
+    auto image = denseGrid(Coord(41, 25, 25), [&](int i, int j, int k) {
+        const double d = distance(i, j, k);
+        return float(1.0 * (1.0 - phi(d + half)) + 0.5 * (phi(d + half) - phi(d - half)));
+    });
+    const std::vector<SegmentClass> classes = {
+        {"bright", 1, 0.75, INFINITY}, {"sheet", 2, 0.25, 0.75}, {"dark", 3, -INFINITY, 0.25}};
+    std::vector<Seed> seeds = {seedAt(*image, Coord(4, 12, 12), "bright"), seedAt(*image, Coord(36, 12, 12), "dark"),
+                               seedAt(*image, Coord(20, 12, 12), "sheet"), seedAt(*image, Coord(20, 3, 20), "sheet"),
+                               seedAt(*image, Coord(20, 21, 4), "sheet")};
+    for (std::size_t s = 2; s < seeds.size(); ++s) ASSERT_LT(std::abs(n.dot(seeds[s].positionNm - centre)), half);
+    const auto r = multiSeededFastMarching(*image, seeds, classes);
+    std::uint64_t truth[4] = {0, 0, 0, 0}, agree = 0;
+    auto acc = r.labels->getConstAccessor();
+    for (int i = 0; i < 41; ++i)
+        for (int j = 0; j < 25; ++j)
+            for (int k = 0; k < 25; ++k) {
+                const double d = distance(i, j, k);
+                const int t = d < -half ? 1 : d < half ? 2 : 3;
+                ++truth[t];
+                agree += acc.getValue(Coord(i, j, k)) == t;
+            }
+    const double sheet = double(r.classes[1].voxels);
+    std::cout << "[ sheet    ] sheet " << sheet << " voxels, truth " << truth[2] << " (" << 100.0 * (sheet / truth[2] - 1.0)
+              << " %); bright " << r.classes[0].voxels << " / " << truth[1] << ", dark " << r.classes[2].voxels << " / "
+              << truth[3] << "; boundary voxels " << r.boundaryVoxels << "; labels as the truth's: " << agree << "\n";
+    EXPECT_NEAR(sheet / double(truth[2]), 1.0, 0.03);
+    EXPECT_NEAR(double(r.classes[0].voxels) / double(truth[1]), 1.0, 0.02);
+    EXPECT_NEAR(double(r.classes[2].voxels) / double(truth[3]), 1.0, 0.02);
+    // Every voxel is in the range of one class, so every voxel ends as a class voxel.
+    EXPECT_EQ(r.boundaryVoxels, 0u);
+    EXPECT_EQ(r.reachedVoxels, 41u * 25u * 25u);
+    EXPECT_EQ(components(*r.labels, 2), 1);
+}
+
+TEST(FastMarching, VoxelsOutsideEveryRangeAreBoundaryVoxels)
+{
+    // A bright ball (radius 6, blurred) in a dark volume; one class over the bright half of
+    // the range: its voxels are the voxel centres brighter than the midpoint, and the first
+    // voxels past it are its boundary voxels (no other class takes them), outside the class.
+    auto image = denseGrid(Coord(25, 25, 25), [](int i, int j, int k) {
+        const double r = (Vec3d(i, j, k) - Vec3d(12.0)).length();
+        return float(0.5 * std::erfc((r - 6.0) / std::sqrt(2.0)));
+    });
+    const auto r = multiSeededFastMarching(*image, {seedAt(*image, Coord(12), "ball")}, {{"ball", 1, 0.5, INFINITY}});
+    std::uint64_t above = 0;
+    for (auto it = image->cbeginValueOn(); it; ++it) above += *it >= 0.5f;
+    EXPECT_EQ(r.classes[0].voxels, above);
+    const double ball = 4.0 / 3.0 * M_PI * 216.0;
+    EXPECT_NEAR(double(r.classes[0].voxels) / ball, 1.0, 0.03);
+    EXPECT_GT(r.classes[0].boundaryVoxels, 0u);
+    for (auto it = r.labels->cbeginValueOn(); it; ++it)
+        if (*it < 0) { EXPECT_LT(image->tree().getValue(it.getCoord()), 0.5f); }
 }
 
 // --- errors ---------------------------------------------------------------------------------
@@ -627,7 +695,9 @@ TEST(RealData, MicrotubuleCrossSection)
               << " nm^2 per unit length (a microtubule: 314 nm^2 wall, 491 nm^2 filled)\n";
     EXPECT_GT(std::abs(axis.y()), 0.9); // the tube runs along y
     EXPECT_GT(area, 314.0 / 2.0);
-    EXPECT_LT(area, 491.0 * 2.0);
+    // The class takes every voxel brighter than the midpoint of the Otsu means that its front
+    // reaches, the tube's blurred rim included (a filled 36 nm disc rather than 25 nm).
+    EXPECT_LT(area, 491.0 * 2.5);
     // Separated: the microtubule class is brighter than the background it leaves.
     auto acc = denoised->getConstAccessor();
     double inside = 0, outside = 0, nIn = 0, nOut = 0;

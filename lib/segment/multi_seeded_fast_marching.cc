@@ -69,8 +69,10 @@ constexpr float kUnset = std::numeric_limits<float>::infinity();
 /// The march's state of one voxel (24 bytes: what an update of the voxel reads, in one or two
 /// cache lines). time: the tentative or final arrival time, +inf while none was set. state:
 /// 0 unreached; L > 0 a frozen class voxel of label L; -(i + 1) a voxel with a tentative time
-/// set by the front of class i (i < 2^30); kBoundary + i a frozen boundary voxel of class i;
-/// kInactive an inactive voxel (frozen for the march, never written). speed: the voxel's
+/// set by the front of class i (i < 2^29); outsideState(i) a voxel that the front of class i
+/// reached outside i's range and that no other class has reached yet (not frozen: a class
+/// whose range admits it takes it; left so, it is a boundary voxel of class i); kInactive an
+/// inactive voxel (frozen for the march, never written). speed: the voxel's
 /// speed. axisMin: per axis the smaller time of the two neighbours that are frozen class
 /// voxels of the class in state (+inf: none), kept up to date as they freeze, so that the
 /// Eikonal update reads no neighbour.
@@ -81,12 +83,15 @@ struct MarchCell {
     float axisMin[3];
 };
 static_assert(sizeof(MarchCell) == 24, "24-byte cells");
-constexpr std::int32_t kBoundary = std::numeric_limits<std::int32_t>::min();
-constexpr std::int32_t kMaxClasses = std::int32_t(1) << 30;
-constexpr std::int32_t kInactive = -kMaxClasses - 1;
-inline bool isFrozen(std::int32_t state) { return state > 0 || state < -kMaxClasses; }
-inline bool isReached(std::int32_t state) { return state > 0 || (state < -kMaxClasses && state != kInactive); }
+constexpr std::int32_t kMaxClasses = std::int32_t(1) << 29;
+constexpr std::int32_t kInactive = -2 * kMaxClasses - 1;
+inline bool isFrozen(std::int32_t state) { return state > 0 || state == kInactive; }
+inline bool isTentative(std::int32_t state) { return state < 0 && state >= -kMaxClasses; }
+inline bool isOutside(std::int32_t state) { return state < -kMaxClasses && state >= -2 * kMaxClasses; }
+inline bool isReached(std::int32_t state) { return state > 0 || isOutside(state); }
 inline std::int32_t tentativeState(std::uint32_t classIndex) { return -std::int32_t(classIndex) - 1; }
+inline std::int32_t outsideState(std::uint32_t classIndex) { return -kMaxClasses - std::int32_t(classIndex) - 1; }
+inline std::uint32_t outsideClass(std::int32_t state) { return std::uint32_t(-kMaxClasses - 1 - state); }
 
 /// The march's state in one leaf of the image, allocated when the front first reaches the
 /// leaf and given back once all its active voxels are frozen (their labels and times are
@@ -307,8 +312,8 @@ public:
         return allocate(v.leaf);
     }
 
-    /// The label of the frozen voxel \p v (0 when it is not frozen or not reached, negative
-    /// for a boundary voxel) and, through \p time, its time.
+    /// The label of the frozen voxel \p v (0 when it is not frozen or not reached) and,
+    /// through \p time, its time.
     std::int32_t frozenLabel(const VoxelRef& v, float& time) const
     {
         const Block* b = blockOf_[v.leaf];
@@ -320,8 +325,7 @@ public:
         }
         const MarchCell& c = b->cell[v.offset];
         time = c.time;
-        if (c.state > 0) return c.state;
-        return isReached(c.state) ? -classLabels_[std::size_t(c.state - kBoundary)] : 0;
+        return c.state > 0 ? c.state : 0;
     }
 
     /// Called when the last active voxel of \p leaf's block froze: its labels and times into
@@ -336,6 +340,16 @@ public:
         records_[leaf].time = timeLeaf->buffer().data();
         blockOf_[leaf] = &done_;
         arena_.giveBack(b);
+    }
+
+    /// Adds to \p count[i] the voxels left outside class i's range (boundary voxels of class i
+    /// that no other class took) of the blocks still held (a retired block has none).
+    void countOutside(std::vector<std::uint64_t>& count) const
+    {
+        for (const Block* b : blockOf_)
+            if (b && b != &done_)
+                for (const MarchCell& c : b->cell)
+                    if (isOutside(c.state)) ++count[outsideClass(c.state)];
     }
 
     /// The frozen voxels of the blocks still held into the output grids.
@@ -390,7 +404,7 @@ private:
             const std::int32_t state = b.cell[n].state;
             if (!isReached(state)) continue;
             frozen.setOn(n);
-            label[n] = state > 0 ? state : -classLabels_[std::size_t(state - kBoundary)];
+            label[n] = state > 0 ? state : -classLabels_[outsideClass(state)];
             time[n] = b.cell[n].time;
         }
         labels.setValueMask(frozen);
@@ -819,17 +833,26 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
         Block& block = *domain.blockOf(ev.leaf);
         const std::uint32_t o = ev.offset;
         MarchCell& cell = block.cell[o];
-        if (isFrozen(cell.state)) continue;                                          // frozen already (or given back)
+        if (!isTentative(cell.state)) continue;                                      // frozen already (or given back)
         if (std::uint32_t(key >> 32) != FrontHeap::key(cell.time, 0) >> 32) continue; // stale
         const std::uint32_t classIndex = std::uint32_t(-cell.state - 1);
         const SegmentClass& k = classes[classIndex];
         const int K = k.label;
-        bool isBoundary = false;
         if (!block.inside(k.minIntensity, k.maxIntensity)) {
+            // Only a seed (or a NaN value) can be outside its class's range here: fronts enter
+            // no such voxel. It is left to the other classes, like any voxel a front reaches
+            // outside its range.
             const double value = double(block.value[o]);
-            isBoundary = !(value >= k.minIntensity && value <= k.maxIntensity);
+            if (!(value >= k.minIntensity && value <= k.maxIntensity)) {
+                cell.state = outsideState(classIndex);
+                continue;
+            }
         }
-        if (!isBoundary && severalFronts) {
+        // A voxel next to a frozen voxel of another class is a class voxel (it is in range) but
+        // does not expand: its front reaches no new voxel from it, so that a front that meets
+        // another class stops there and does not creep along that class's surface.
+        bool contact = false;
+        if (severalFronts) {
             auto otherClass = [&](auto dir) {
                 VoxelRef n;
                 float t;
@@ -837,23 +860,20 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
                 const std::int32_t label = domain.frozenLabel(n, t);
                 return label > 0 && label != K;
             };
-            isBoundary = otherClass(D0{}) || otherClass(D1{}) || otherClass(D2{}) || otherClass(D3{}) ||
-                         otherClass(D4{}) || otherClass(D5{});
+            contact = otherClass(D0{}) || otherClass(D1{}) || otherClass(D2{}) || otherClass(D3{}) ||
+                      otherClass(D4{}) || otherClass(D5{});
         }
-        cell.state = isBoundary ? kBoundary + std::int32_t(classIndex) : K;
+        cell.state = K;
         if (++sinceProgress == 4096) progress.advance(sinceProgress), sinceProgress = 0;
         const bool lastOfBlock = --block.remaining == 0;
-        if (isBoundary) {
-            ++boundary[classIndex];
-            if (lastOfBlock) domain.retire(ev.leaf);
-            continue;
-        }
         ++voxels[classIndex];
         const std::int32_t tag = tentativeState(classIndex);
+        const std::int32_t outsideTag = outsideState(classIndex);
         const double speedHere = double(std::max(cell.speed, kMinSpeed)); // for the node-weighted update
         // First the 6 neighbours' cells and states: six independent loads, issued before any
         // branch on what they hold (a missing or inactive neighbour reads as a frozen cell).
         MarchCell* nc[6];
+        Block* nb[6];
         std::uint32_t nkey[6];
         std::int32_t ns[6];
         auto gather = [&](auto dir) {
@@ -862,6 +882,7 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
             Block* wb = nullptr;
             if (MarchDomain<GridT>::template step<D>(ev, block.neighbour, w))
                 wb = w.leaf == ev.leaf ? &block : domain.activeBlock(w);
+            nb[D] = wb;
             nc[D] = wb ? &wb->cell[w.offset] : &none;
             nkey[D] = (w.leaf << 9) | w.offset;
             ns[D] = nc[D]->state;
@@ -870,11 +891,23 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
         auto update = [&](auto dir) {
             constexpr int D = decltype(dir)::value;
             if (isFrozen(ns[D])) return; // frozen, inactive, missing, or in a given-back block
+            if (contact && ns[D] != tag) return; // a contact voxel only updates its front's voxels
             MarchCell& wc = *nc[D];
+            // A voxel outside this class's range is not entered: it is left to the other
+            // classes, and recorded as this class's boundary voxel if it is still unreached.
+            bool outside = false;
+            if (!nb[D]->inside(k.minIntensity, k.maxIntensity)) {
+                const double value = double(nb[D]->value[nkey[D] & 511u]);
+                outside = !(value >= k.minIntensity && value <= k.maxIntensity);
+            }
+            const std::int32_t own = outside ? outsideTag : tag;
             double t;
+            bool take = false; // an outside voxel of another class: this class takes it
             if (!eikonalUpdate) {
+                if (outside && ns[D] != 0 && ns[D] != own) return;
                 t = double(time) + h[D / 2] / speedHere;
-            } else if (ns[D] == tag || ns[D] == 0) {
+                take = !outside && isOutside(ns[D]);
+            } else if (ns[D] == own || ns[D] == 0) {
                 // This class's times are in the cell (none yet when unreached). When this voxel
                 // does not lower its axis's time (a voxel frozen earlier on the other side
                 // did), the update is the one made when the times last changed: no new time.
@@ -882,17 +915,20 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
                 if (!(time < m)) return;
                 m = time;
                 t = eikonal(wc.axisMin, std::max(wc.speed, kMinSpeed));
+            } else if (outside) {
+                return; // another class has a time for it, or has it as its boundary voxel
             } else { // the cell holds another class's times: this class's from the neighbours
                 float axisMin[3];
                 classAxisMin(Probe::voxel(nkey[D]), K, axisMin);
                 t = eikonal(axisMin, std::max(wc.speed, kMinSpeed));
                 const float tf = float(std::min(t, double(std::numeric_limits<float>::max())));
-                if (tf < wc.time) std::copy(axisMin, axisMin + 3, wc.axisMin); // this class takes the cell
+                take = isOutside(ns[D]);
+                if (take || tf < wc.time) std::copy(axisMin, axisMin + 3, wc.axisMin); // this class takes the cell
             }
             const float tf = float(std::min(t, double(std::numeric_limits<float>::max())));
-            if (!(tf < wc.time)) return; // +inf while unset
-            wc.time = tf, wc.state = tag;
-            heap.push(FrontHeap::key(tf, nkey[D]));
+            if (!take && !(tf < wc.time)) return; // +inf while unset
+            wc.time = tf, wc.state = own;
+            if (!outside) heap.push(FrontHeap::key(tf, nkey[D]));
         };
         update(D0{});
         update(D1{});
@@ -906,6 +942,7 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
 
     // The frozen voxels of the blocks still held into the output grids (voxels left in the
     // heap after maxArrivalTime are dropped).
+    domain.countOutside(boundary);
     domain.writeFrozen();
 
     const double voxelVolume = h.x() * h.y() * h.z();

@@ -46,7 +46,9 @@ struct SegmentClassStats {
     int label = 0;
     std::uint64_t voxels = 0;         ///< voxels carrying the label (boundary voxels excluded)
     double volumeNm3 = 0.0;           ///< voxels x voxel volume
-    std::uint64_t boundaryVoxels = 0; ///< voxels reached by this class's front but not expanded
+    /// Voxels this class's front reached outside its range and no other class took (they lie
+    /// past the class's intensity threshold: not part of its volume).
+    std::uint64_t boundaryVoxels = 0;
     std::uint64_t seeds = 0;          ///< distinct seed voxels of the class
 };
 
@@ -75,13 +77,17 @@ extern template openvdb::FloatGrid::Ptr fastMarchingSpeed<openvdb::FloatGrid>(co
 /// All seeds start at arrival time 0 in their nearest voxel. The front is popped in the
 /// order of (time, voxel, class), the voxel ordered by its leaf's place in the image's leaf
 /// order (a function of the image's topology only) and its offset in the leaf, so that ties
-/// are resolved the same way on every run. A popped voxel is frozen and takes the label of its front. It becomes a boundary
-/// voxel (label -L, not expanded) when its intensity is outside its class's range or when one
-/// of its 6-neighbours is a frozen class voxel of another class; otherwise it is a class
-/// voxel and its unfrozen active 6-neighbours get a new tentative time from that class's
-/// frozen class voxels (so fronts of one class merge and fronts of two classes never mix
-/// their times). With \p speed given it is used instead of fastMarchingSpeed(image, alpha)
-/// (it must cover the active voxels of the image).
+/// are resolved the same way on every run. A front enters only the voxels within its class's
+/// intensity range: a voxel it reaches outside the range gets no time from it and is left to
+/// the other classes (the first class whose range admits it and whose front reaches it takes
+/// it); one that no class takes ends as a boundary voxel (label -L) of the first front that
+/// reached it. A popped voxel is frozen as a class voxel of its front; when one of its
+/// 6-neighbours is a frozen class voxel of another class it does not expand (its front reaches
+/// no new voxel from it: fronts stop where they meet), otherwise its unfrozen active
+/// 6-neighbours get a new tentative time from that class's frozen class voxels (so fronts of
+/// one class merge and fronts of two classes never mix their times). A seed outside its
+/// class's range starts no front. With \p speed given it is used instead of
+/// fastMarchingSpeed(image, alpha) (it must cover the active voxels of the image).
 ///
 /// Memory follows the front: the march keeps, per 8^3 leaf of the image that the front
 /// reaches and that still has unfrozen active voxels, a 12 KB block (time, state, speed and
