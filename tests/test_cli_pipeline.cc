@@ -42,6 +42,20 @@ const std::string& emPhantom()
     return path;
 }
 
+TEST(CliMesh, PackRadiusInNanometresIsTheSameAsInVoxels)
+{
+    ScratchDir dir;
+    const std::string labels = emPhantom() + "/labels.vdb"; // 3.5 nm voxels
+    const json voxels = parse(runMyomesh("pack " + q(labels) + " --label 1 --radius 2 -o " + q(dir.file("a.pqr")) + " --json"));
+    const json nm = parse(runMyomesh("pack " + q(labels) + " --label 1 --radius-nm 7 -o " + q(dir.file("b.pqr")) + " --json"));
+    EXPECT_EQ(voxels["spheres"], nm["spheres"]);
+    EXPECT_NEAR(nm["radius_nm"].get<double>(), 7.0, 1e-9);
+    EXPECT_NEAR(voxels["radius_nm"].get<double>(), 7.0, 1e-9);
+    const CommandResult both = runMyomesh("pack " + q(labels) + " --radius 2 --radius-nm 7 -o " + q(dir.file("c.pqr")));
+    EXPECT_NE(both.exitCode, 0);
+    EXPECT_FALSE(fs::exists(dir.file("c.pqr")));
+}
+
 TEST(CliMesh, ChainFromTrueLabelsToImprovedSurface)
 {
     ScratchDir dir;
@@ -197,6 +211,20 @@ TEST(CliRun, LmNetworkPresetOnThePhantom)
     ASSERT_EQ(j["tetrahedral"]["regions"].size(), 1u);
     EXPECT_EQ(j["tetrahedral"]["regions"][0]["id"], 1);
     EXPECT_TRUE(fs::exists(dir.file("run/network_orientation.svg")));
+}
+
+TEST(CliRun, LmNetworkPresetOnTheEmPhantom)
+{
+    // The other case's data: 3.5 nm voxels instead of 59 nm. The 250 nm tube model packs
+    // spheres of a fixed 59 nm radius, so it does not depend on the voxel size.
+    ScratchDir dir;
+    const CommandResult r = runMyomesh("run --preset lm-network " + q(emPhantom() + "/image.mrc") + " -o " + q(dir.file("run")) + " --json");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    const json j = json::parse(r.out);
+    EXPECT_GT(j["network"]["branches"].get<int>(), 0);
+    EXPECT_GT(j["surfaces"]["ttubule"]["triangles"].get<int>(), 100);
+    EXPECT_EQ(j["surfaces"]["ttubule"]["genus"].get<int>(), 0);
+    EXPECT_GT(j["tetrahedral"]["tetrahedra"].get<int>(), 1000);
 }
 
 TEST(CliRun, BadConfigurationsNameTheKeyBeforeAnyWork)

@@ -186,7 +186,11 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
             stage("segment", "segment", {"preprocessed.vdb"}, "labels.vdb", {{"auto-seeds", true}, {"classes", "background,ttubule"}}),
             stage("skeleton", "skeleton", {"labels.vdb"}, "skeleton.vdb",
                   {{"mode", "curve"}, {"label", 2}, {"graph", "@graph.json"}, {"branches", "@branches.csv"}, {"histograms", "@network_"}}),
-            stage("pack", "pack", {"skeleton.vdb"}, "network.pqr", {{"mode", "skeleton"}, {"shape", "line"}, {"offset", 125.0}, {"spacing", 30.0}}),
+            // Spheres of 59 nm (one voxel of the paper's stack) whatever the input's voxel size:
+            // the 250 nm tube model does not depend on the microscope's sampling (with 3.5 nm EM
+            // voxels, r0 = 1 voxel would put the isovalue of eq. 5 below the smallest double).
+            stage("pack", "pack", {"skeleton.vdb"}, "network.pqr",
+                  {{"mode", "skeleton"}, {"shape", "line"}, {"offset", 125.0}, {"spacing", 30.0}, {"radius-nm", 59.0}}),
             // 40 nm voxels: a 250 nm tube is 6 voxels across (at 59 nm its volume is 2-3 % short).
             stage("density", "density", {"network.pqr"}, "network_density.vdb", {{"voxel-size", 40.0}}),
             stage("surface", "surface", {"network_density.vdb"}, "network_surface.off", {{"name", "ttubule"}}),

@@ -26,7 +26,7 @@ struct PackArgs {
     std::string input, output, mode = "boundary", packing = "voxels", shape = "line", maskPath;
     std::vector<double> voxelSize;
     int label = -1;
-    double depthVoxels = 2.0, radiusVoxels = 1.0, spacingNm = 0.0, offsetNm = 0.0, blobbyness = -0.5;
+    double depthVoxels = 2.0, radiusVoxels = 1.0, radiusNm = 0.0, spacingNm = 0.0, offsetNm = 0.0, blobbyness = -0.5;
 };
 
 void runPack(const PackArgs& a, const CommonFlags& flags)
@@ -40,7 +40,7 @@ void runPack(const PackArgs& a, const CommonFlags& flags)
         const auto mask = readMask(a.input, a.label, voxelSize);
         BoundaryPackingOptions o;
         o.depthVoxels = a.depthVoxels;
-        o.radiusVoxels = a.radiusVoxels;
+        o.radiusVoxels = a.radiusNm > 0.0 ? a.radiusNm / voxelSizeNm(*mask).x() : a.radiusVoxels;
         o.blobbyness = a.blobbyness;
         molecule = packBoundary(*mask, o, a.input);
     } else {
@@ -51,7 +51,7 @@ void runPack(const PackArgs& a, const CommonFlags& flags)
         o.packing = a.spacingNm > 0.0 || a.packing == "equal-spacing" ? SkeletonPacking::EqualSpacing : SkeletonPacking::Voxels;
         o.shape = a.shape == "sheet" ? BlobShape::Sheet : BlobShape::Line;
         const double voxel = voxelSizeNm(*skeleton).x();
-        o.radiusNm = a.radiusVoxels * voxel;
+        o.radiusNm = a.radiusNm > 0.0 ? a.radiusNm : a.radiusVoxels * voxel;
         o.spacingNm = a.spacingNm;
         o.offsetNm = a.offsetNm;
         o.blobbyness = a.blobbyness;
@@ -126,7 +126,9 @@ std::vector<Command> addModelCommands(CLI::App& app, CommonFlags& flags)
     pack->add_option("--mode", p->mode, "boundary: a layer at --depth inside the mask; skeleton: on the skeleton")
         ->check(CLI::IsMember({"boundary", "skeleton"}))->capture_default_str();
     pack->add_option("--depth", p->depthVoxels, "Boundary packing: layer depth h in voxels")->capture_default_str();
-    pack->add_option("--radius", p->radiusVoxels, "Sphere radius r0 in voxels")->capture_default_str();
+    CLI::Option* radius = pack->add_option("--radius", p->radiusVoxels, "Sphere radius r0 in voxels")->capture_default_str();
+    pack->add_option("--radius-nm", p->radiusNm, "Sphere radius r0 in nm, whatever the voxel size (instead of --radius)")
+        ->check(CLI::PositiveNumber)->excludes(radius);
     pack->add_option("--spacing", p->spacingNm, "Skeleton packing: spheres every SPACING nm along branches (default: one per voxel)");
     pack->add_option("--shape", p->shape, "Skeleton packing: line (curve skeleton) or sheet (surface skeleton)")
         ->check(CLI::IsMember({"line", "sheet"}))->capture_default_str();
