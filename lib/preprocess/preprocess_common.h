@@ -12,7 +12,9 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cstring>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 namespace myomesh::preprocess_detail {
@@ -86,21 +88,30 @@ inline LeafMask writableVoxels(const openvdb::BoolGrid::ConstAccessor* mask, con
     return LeafMask(mask->isValueOn(origin));
 }
 
-/// A dense copy of a leaf and its surroundings: values and active flags of the
-/// (8+2 pad)^3 voxels around the leaf at \p origin, index ((x * n) + y) * n + z with
-/// x, y, z from 0 (= origin - pad). Gathered leaf by leaf (one probe per neighbouring
-/// leaf, contiguous copies along z), so filters read neighbours from cache, not the tree.
+/// A dense copy of a leaf (or of a box of leaves) and its surroundings: values and active
+/// flags of the (8 lx + 2 pad) x (8 ly + 2 pad) x (8 lz + 2 pad) voxels around the box of
+/// lx x ly x lz leaves whose lowest corner is \p origin, index ((x * ny) + y) * nz + z with
+/// x, y, z from 0 (= origin - pad); one leaf by default, a cube of edge n(). Gathered leaf
+/// by leaf (one probe per neighbouring leaf, contiguous copies along z), so filters read
+/// neighbours from cache, not the tree.
 template <typename GridT>
 class PaddedBlock {
 public:
     using ValueT = typename GridT::ValueType;
     using LeafT = typename GridT::TreeType::LeafNodeType;
 
-    explicit PaddedBlock(int pad) : pad_(pad), n_(8 + 2 * pad), values_(size_t(n_) * n_ * n_), active_(values_.size()) {}
+    explicit PaddedBlock(int pad, const openvdb::Coord& leaves = openvdb::Coord(1))
+        : pad_(pad), core_(leaves.x() * 8, leaves.y() * 8, leaves.z() * 8),
+          dims_(core_.offsetBy(2 * pad)), values_(size_t(dims_.x()) * dims_.y() * dims_.z()), active_(values_.size())
+    {
+    }
 
     int pad() const { return pad_; }
-    int n() const { return n_; }
-    size_t index(int x, int y, int z) const { return (size_t(x) * n_ + size_t(y)) * n_ + size_t(z); }
+    /// The edge length of a cubic block (one leaf, or a cube of leaves).
+    int n() const { return dims_.x(); }
+    /// Voxels along x, y, z.
+    const openvdb::Coord& dims() const { return dims_; }
+    size_t index(int x, int y, int z) const { return (size_t(x) * dims_.y() + size_t(y)) * dims_.z() + size_t(z); }
     float* values() { return values_.data(); }
     const float* values() const { return values_.data(); }
     std::uint8_t* active() { return active_.data(); }
@@ -110,58 +121,91 @@ public:
 
     void gather(const typename GridT::ConstAccessor& acc, const openvdb::Coord& origin)
     {
-        const openvdb::Coord lo = origin.offsetBy(-pad_), hi = origin.offsetBy(7 + pad_);
-        allActive_ = true;
+        const openvdb::Coord lo = origin.offsetBy(-pad_), hi = origin + core_.offsetBy(pad_ - 1);
         const auto floor8 = [](int v) { return v & ~7; };
+        // First the leaves (or tiles) the block overlaps: when all are fully active, the
+        // active flags are one fill and the values whole rows.
+        sources_.clear();
+        bool allOn = true;
         for (int lx = floor8(lo.x()); lx <= hi.x(); lx += 8)
             for (int ly = floor8(lo.y()); ly <= hi.y(); ly += 8)
                 for (int lz = floor8(lo.z()); lz <= hi.z(); lz += 8) {
                     const openvdb::Coord leafOrigin(lx, ly, lz);
-                    const int x0 = std::max(lx, lo.x()), x1 = std::min(lx + 7, hi.x());
-                    const int y0 = std::max(ly, lo.y()), y1 = std::min(ly + 7, hi.y());
-                    const int z0 = std::max(lz, lo.z()), z1 = std::min(lz + 7, hi.z());
-                    const int nz = z1 - z0 + 1;
-                    if (const LeafT* leaf = acc.probeConstLeaf(leafOrigin)) {
-                        const ValueT* data = leaf->buffer().data();
-                        const auto& vm = leaf->getValueMask();
-                        if (vm.isOn()) { // the common case in dense data: rows, no mask tests
-                            for (int x = x0; x <= x1; ++x)
-                                for (int y = y0; y <= y1; ++y) {
-                                    const openvdb::Index off = ((x - lx) << 6) | ((y - ly) << 3) | (z0 - lz);
-                                    const size_t b = index(x - lo.x(), y - lo.y(), z0 - lo.z());
-                                    std::copy(data + off, data + off + nz, values_.begin() + std::ptrdiff_t(b));
-                                    std::fill_n(active_.begin() + std::ptrdiff_t(b), nz, std::uint8_t(1));
-                                }
-                            continue;
-                        }
-                        for (int x = x0; x <= x1; ++x)
-                            for (int y = y0; y <= y1; ++y) {
-                                const openvdb::Index off = ((x - lx) << 6) | ((y - ly) << 3) | (z0 - lz);
-                                const size_t b = index(x - lo.x(), y - lo.y(), z0 - lo.z());
-                                for (int k = 0; k < nz; ++k) {
-                                    values_[b + k] = float(data[off + k]);
-                                    const bool on = vm.isOn(off + k);
-                                    active_[b + k] = on;
-                                    allActive_ = allActive_ && on;
-                                }
-                            }
-                    } else {
-                        // A tile (or background) covers the whole leaf-sized region.
-                        const float v = float(acc.getValue(leafOrigin));
-                        const bool on = acc.isValueOn(leafOrigin);
-                        allActive_ = allActive_ && on;
-                        for (int x = x0; x <= x1; ++x)
-                            for (int y = y0; y <= y1; ++y) {
-                                const size_t b = index(x - lo.x(), y - lo.y(), z0 - lo.z());
-                                std::fill_n(values_.begin() + std::ptrdiff_t(b), nz, v);
-                                std::fill_n(active_.begin() + std::ptrdiff_t(b), nz, std::uint8_t(on));
-                            }
+                    Source src{leafOrigin, acc.probeConstLeaf(leafOrigin), 0.0f, false};
+                    if (src.leaf) allOn = allOn && src.leaf->getValueMask().isOn();
+                    else {
+                        src.tileValue = float(acc.getValue(leafOrigin));
+                        src.tileOn = acc.isValueOn(leafOrigin);
+                        allOn = allOn && src.tileOn;
                     }
+                    sources_.push_back(src);
                 }
+        if (allOn) std::fill(active_.begin(), active_.end(), std::uint8_t(1));
+        allActive_ = true;
+        for (const Source& src : sources_) {
+            const int lx = src.origin.x(), ly = src.origin.y(), lz = src.origin.z();
+            const int x0 = std::max(lx, lo.x()), x1 = std::min(lx + 7, hi.x());
+            const int y0 = std::max(ly, lo.y()), y1 = std::min(ly + 7, hi.y());
+            const int z0 = std::max(lz, lo.z()), z1 = std::min(lz + 7, hi.z());
+            const int nz = z1 - z0 + 1;
+            if (const LeafT* leaf = src.leaf) {
+                const ValueT* data = leaf->buffer().data();
+                const auto& vm = leaf->getValueMask();
+                if (vm.isOn()) { // the common case in dense data: rows, no mask tests
+                    for (int x = x0; x <= x1; ++x)
+                        for (int y = y0; y <= y1; ++y) {
+                            const openvdb::Index off = ((x - lx) << 6) | ((y - ly) << 3) | (z0 - lz);
+                            const size_t b = index(x - lo.x(), y - lo.y(), z0 - lo.z());
+                            copyRow(data + off, values_.data() + b, nz);
+                            if (!allOn) std::fill_n(active_.begin() + std::ptrdiff_t(b), nz, std::uint8_t(1));
+                        }
+                    continue;
+                }
+                for (int x = x0; x <= x1; ++x)
+                    for (int y = y0; y <= y1; ++y) {
+                        const openvdb::Index off = ((x - lx) << 6) | ((y - ly) << 3) | (z0 - lz);
+                        const size_t b = index(x - lo.x(), y - lo.y(), z0 - lo.z());
+                        for (int k = 0; k < nz; ++k) {
+                            values_[b + k] = float(data[off + k]);
+                            const bool on = vm.isOn(off + k);
+                            active_[b + k] = on;
+                            allActive_ = allActive_ && on;
+                        }
+                    }
+            } else {
+                // A tile (or background) covers the whole leaf-sized region.
+                allActive_ = allActive_ && src.tileOn;
+                for (int x = x0; x <= x1; ++x)
+                    for (int y = y0; y <= y1; ++y) {
+                        const size_t b = index(x - lo.x(), y - lo.y(), z0 - lo.z());
+                        std::fill_n(values_.begin() + std::ptrdiff_t(b), nz, src.tileValue);
+                        if (!allOn) std::fill_n(active_.begin() + std::ptrdiff_t(b), nz, std::uint8_t(src.tileOn));
+                    }
+            }
+        }
     }
 
 private:
-    int pad_, n_;
+    // A row of n <= 8 values; whole rows of float grids as one fixed-size copy.
+    static void copyRow(const ValueT* from, float* to, int n)
+    {
+        if constexpr (std::is_same<ValueT, float>::value) {
+            if (n == 8) {
+                std::memcpy(to, from, 8 * sizeof(float));
+                return;
+            }
+        }
+        for (int k = 0; k < n; ++k) to[k] = float(from[k]);
+    }
+    struct Source { // a leaf, or the tile (or background) at origin when leaf is null
+        openvdb::Coord origin;
+        const LeafT* leaf;
+        float tileValue;
+        bool tileOn;
+    };
+    int pad_;
+    openvdb::Coord core_, dims_;
+    std::vector<Source> sources_;
     std::vector<float> values_;
     std::vector<std::uint8_t> active_;
     bool allActive_ = false;
