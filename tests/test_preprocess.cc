@@ -476,6 +476,58 @@ TEST(GeometricDiffusion, AffineEquivariant)
     }
 }
 
+TEST(GeometricDiffusion, GroupedBlocksGiveTheValuesOfLeafBlocks)
+{
+    // Dense parts are stepped 1 x 2 x 4 leaves to a block, the rest leaf by leaf; no value
+    // may depend on it. The volume has a dense box whose borders lie inside leaves, a part
+    // with holes (partially active leaves that are not a box: those groups go leaf by
+    // leaf), scattered small blobs (sparse groups) and an active tile; with and without a
+    // mask.
+    initializeOpenVdb();
+    auto g = FloatGrid::create(0.0f);
+    Normal normal(11);
+    const auto value = [&](int i, int j, int k) {
+        return float(0.5 + 0.3 * std::sin(0.21 * i + 0.13 * j - 0.17 * k) + 0.1 * normal());
+    };
+    {
+        auto acc = g->getAccessor();
+        for (int i = -5; i <= 42; ++i)
+            for (int j = -16; j <= 37; ++j)
+                for (int k = 0; k <= 69; ++k)
+                    if (i < 20 || (i * 7 + j * 3 + k) % 11 != 0) acc.setValueOn(Coord(i, j, k), value(i, j, k));
+        for (const Coord c : {Coord(-60, 5, 9), Coord(70, -40, 30), Coord(10, 90, -50)})
+            for (int i = -4; i <= 4; ++i)
+                for (int j = -4; j <= 4; ++j)
+                    for (int k = -4; k <= 4; ++k)
+                        if (i * i + j * j + k * k <= 16) acc.setValueOn(c.offsetBy(i, j, k), value(i, j, k));
+    }
+    g->tree().fill(openvdb::CoordBBox(Coord(48, 0, 0), Coord(79, 31, 63)), 0.8f, true);
+    auto mask = openvdb::BoolGrid::create(false);
+    mask->tree().fill(openvdb::CoordBBox(Coord(-5, -16, 0), Coord(30, 20, 69)), true, true);
+    mask->tree().fill(openvdb::CoordBBox(Coord(60, -50, -60), Coord(100, 100, 60)), true, true);
+
+    GeometricDiffusionOptions o;
+    o.iterations = 2;
+    const openvdb::BoolGrid* masks[] = {nullptr, mask.get()};
+    for (const openvdb::BoolGrid* m : masks) {
+        std::size_t groups = 0;
+        const auto grouped = geometric_diffusion_detail::geometricDiffusion(*g, o, m, true, &groups);
+        const auto perLeaf = geometric_diffusion_detail::geometricDiffusion(*g, o, m, false);
+        const auto plain = geometricDiffusion(*g, o, m);
+        EXPECT_GT(groups, 10u);
+        EXPECT_EQ(grouped.grid->activeVoxelCount(), g->activeVoxelCount());
+        auto leafAcc = perLeaf.grid->getConstAccessor(), plainAcc = plain.grid->getConstAccessor();
+        std::size_t changed = 0;
+        auto inAcc = g->getConstAccessor();
+        for (auto it = grouped.grid->cbeginValueOn(); it; ++it) {
+            ASSERT_EQ(*it, leafAcc.getValue(it.getCoord())) << it.getCoord();
+            ASSERT_EQ(*it, plainAcc.getValue(it.getCoord())) << it.getCoord();
+            changed += *it != inAcc.getValue(it.getCoord());
+        }
+        EXPECT_GT(changed, 50000u);
+    }
+}
+
 // --- localized contrast enhancement --------------------------------------------------------
 
 TEST(LocalContrast, TransferFunctionProperties)

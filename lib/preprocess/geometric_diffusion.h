@@ -51,9 +51,11 @@ struct GeometricDiffusionResult {
 ///   volume has zero fluxes and stays exactly constant. eps = 1e-3 x the input's range, so
 ///   the scheme is equivariant under I -> a I + b and flat regions give no NaN. Where
 ///   |grad S| < eps (no level set to follow) D = I.
-/// - Explicit steps with two grids of identical topology (read one, write the other),
-///   parallel over leaves, each leaf from a dense padded copy of its neighbourhood
-///   (8+6)^3; the per-voxel tensor, flux and update loops run on 4 SSE lanes where the
+/// - Explicit steps, with the result of reading one grid and writing another (in place,
+///   slab by slab, with the new values of the last slab held back), parallel over blocks:
+///   dense groups of 1 x 2 x 4 leaves from one padded copy of their neighbourhood
+///   (14 x 22 x 38), other leaves from one of (8+6)^3 each, with the same values either
+///   way; the per-voxel tensor, flux and update loops run on 4 SSE lanes where the
 ///   compiler targets SSE2 (the same IEEE operations as the scalar fallback).
 /// - The active set is fixed. A face to an inactive voxel carries no flux (zero-flux
 ///   boundary); in the stencils an inactive voxel takes the nearest active value along
@@ -71,5 +73,15 @@ GeometricDiffusionResult<GridT> geometricDiffusion(const GridT& input, const Geo
 
 extern template GeometricDiffusionResult<openvdb::FloatGrid> geometricDiffusion<openvdb::FloatGrid>(
     const openvdb::FloatGrid&, const GeometricDiffusionOptions&, const openvdb::BoolGrid*);
+
+namespace geometric_diffusion_detail {
+/// geometricDiffusion with the grouping of dense leaves into one block switchable (for
+/// tests: it must not change any value); \p groupBlocks (if given) receives the number of
+/// groups stepped as one block in each iteration.
+GeometricDiffusionResult<openvdb::FloatGrid> geometricDiffusion(const openvdb::FloatGrid& input,
+                                                               const GeometricDiffusionOptions& options,
+                                                               const openvdb::BoolGrid* mask, bool groups,
+                                                               std::size_t* groupBlocks = nullptr);
+} // namespace geometric_diffusion_detail
 
 } // namespace myomesh
