@@ -210,10 +210,19 @@ TEST(FastMarching, CompetingFrontsSplitAlongTheBisector)
     auto image = uniformGrid(Coord(41, 31, 31));
     const std::vector<SegmentClass> classes = {{"left", 1}, {"right", 2}};
     // Seeds at x = 8 and x = 31: the bisecting plane is x = 19.5.
-    const auto r = multiSeededFastMarching(
-        *image, {seedAt(*image, Coord(8, 15, 15), "left"), seedAt(*image, Coord(31, 12, 17), "right")}, classes);
+    const std::vector<Seed> seeds = {seedAt(*image, Coord(8, 15, 15), "left"), seedAt(*image, Coord(31, 12, 17), "right")};
     const Vec3d a(8, 15, 15), b(31, 12, 17), n = (b - a).unit();
     const double mid = n.dot(0.5 * (a + b));
+    // The default: the voxels where the two fronts meet are boundary voxels, a layer along the bisector.
+    const auto split = multiSeededFastMarching(*image, seeds, classes);
+    for (auto it = split.labels->cbeginValueOn(); it; ++it)
+        if (*it < 0) { EXPECT_LE(std::abs(n.dot(it.getCoord().asVec3d()) - mid), 1.5) << it.getCoord(); }
+    EXPECT_EQ(split.reachedVoxels, 41u * 31u * 31u);
+    EXPECT_GT(split.boundaryVoxels, 0u);
+    // ContactVoxels::Class: every voxel goes to the front that reaches it first.
+    FastMarchingOptions options;
+    options.contact = ContactVoxels::Class;
+    const auto r = multiSeededFastMarching(*image, seeds, classes, options);
     std::uint64_t wrong = 0;
     for (auto it = r.labels->cbeginValueOn(); it; ++it) {
         const double s = n.dot(it.getCoord().asVec3d()) - mid; // signed distance to the bisector
@@ -221,11 +230,10 @@ TEST(FastMarching, CompetingFrontsSplitAlongTheBisector)
         if (*it == 2) { EXPECT_GE(s, -1.0) << it.getCoord(); }
         wrong += (*it == 1 && s > 0.5) || (*it == 2 && s < -0.5);
     }
-    // Every voxel goes to the front that reaches it first: no boundary voxels between two
-    // classes whose ranges admit everything.
     EXPECT_EQ(r.reachedVoxels, 41u * 31u * 31u);
     EXPECT_EQ(r.boundaryVoxels, 0u);
     EXPECT_EQ(r.classes[0].voxels + r.classes[1].voxels, 41u * 31u * 31u);
+    EXPECT_EQ(r.classes[0].voxels + r.classes[1].voxels, split.classes[0].voxels + split.classes[1].voxels + split.boundaryVoxels);
     EXPECT_EQ(components(*r.labels, 1), 1);
     EXPECT_EQ(components(*r.labels, 2), 1);
     std::cout << "[ compete  ] voxels more than half a voxel on the wrong side: " << wrong << "\n";
@@ -291,7 +299,11 @@ TEST(FastMarching, ThinSheetBetweenTwoClassesKeepsItsVolume)
                                seedAt(*image, Coord(20, 12, 12), "sheet"), seedAt(*image, Coord(20, 3, 20), "sheet"),
                                seedAt(*image, Coord(20, 21, 4), "sheet")};
     for (std::size_t s = 2; s < seeds.size(); ++s) ASSERT_LT(std::abs(n.dot(seeds[s].positionNm - centre)), half);
-    const auto r = multiSeededFastMarching(*image, seeds, classes);
+    // With the default contact rule the sheet loses its contact layers, about a voxel on each face.
+    const auto layered = multiSeededFastMarching(*image, seeds, classes);
+    FastMarchingOptions options;
+    options.contact = ContactVoxels::Class;
+    const auto r = multiSeededFastMarching(*image, seeds, classes, options);
     std::uint64_t truth[4] = {0, 0, 0, 0}, agree = 0;
     auto acc = r.labels->getConstAccessor();
     for (int i = 0; i < 41; ++i)
@@ -307,6 +319,7 @@ TEST(FastMarching, ThinSheetBetweenTwoClassesKeepsItsVolume)
               << " %); bright " << r.classes[0].voxels << " / " << truth[1] << ", dark " << r.classes[2].voxels << " / "
               << truth[3] << "; boundary voxels " << r.boundaryVoxels << "; labels as the truth's: " << agree << "\n";
     EXPECT_NEAR(sheet / double(truth[2]), 1.0, 0.03);
+    EXPECT_LT(double(layered.classes[1].voxels) / double(truth[2]), 0.8);
     EXPECT_NEAR(double(r.classes[0].voxels) / double(truth[1]), 1.0, 0.02);
     EXPECT_NEAR(double(r.classes[2].voxels) / double(truth[3]), 1.0, 0.02);
     // Every voxel is in the range of one class, so every voxel ends as a class voxel.

@@ -72,7 +72,8 @@ constexpr float kUnset = std::numeric_limits<float>::infinity();
 /// set by the front of class i (i < 2^29); outsideState(i) a voxel that the front of class i
 /// reached outside i's range and that no other class has reached yet (not frozen: a class
 /// whose range admits it takes it; left so, it is a boundary voxel of class i); kInactive an
-/// inactive voxel (frozen for the march, never written). speed: the voxel's
+/// inactive voxel (frozen for the march, never written); contactBoundaryState(i) a frozen
+/// boundary voxel of class i next to another class (ContactVoxels::Boundary). speed: the voxel's
 /// speed. axisMin: per axis the smaller time of the two neighbours that are frozen class
 /// voxels of the class in state (+inf: none), kept up to date as they freeze, so that the
 /// Eikonal update reads no neighbour.
@@ -85,10 +86,14 @@ struct MarchCell {
 static_assert(sizeof(MarchCell) == 24, "24-byte cells");
 constexpr std::int32_t kMaxClasses = std::int32_t(1) << 29;
 constexpr std::int32_t kInactive = -2 * kMaxClasses - 1;
-inline bool isFrozen(std::int32_t state) { return state > 0 || state == kInactive; }
+inline bool isContactBoundary(std::int32_t state) { return state < kInactive && state >= -3 * kMaxClasses - 1; }
+inline bool isFrozen(std::int32_t state) { return state > 0 || state == kInactive || isContactBoundary(state); }
 inline bool isTentative(std::int32_t state) { return state < 0 && state >= -kMaxClasses; }
 inline bool isOutside(std::int32_t state) { return state < -kMaxClasses && state >= -2 * kMaxClasses; }
-inline bool isReached(std::int32_t state) { return state > 0 || isOutside(state); }
+inline bool isReached(std::int32_t state) { return state > 0 || isOutside(state) || isContactBoundary(state); }
+/// A frozen boundary voxel of class i next to another class (ContactVoxels::Boundary).
+inline std::int32_t contactBoundaryState(std::uint32_t classIndex) { return kInactive - 1 - std::int32_t(classIndex); }
+inline std::uint32_t contactBoundaryClass(std::int32_t state) { return std::uint32_t(kInactive - 1 - state); }
 inline std::int32_t tentativeState(std::uint32_t classIndex) { return -std::int32_t(classIndex) - 1; }
 inline std::int32_t outsideState(std::uint32_t classIndex) { return -kMaxClasses - std::int32_t(classIndex) - 1; }
 inline std::uint32_t outsideClass(std::int32_t state) { return std::uint32_t(-kMaxClasses - 1 - state); }
@@ -404,7 +409,8 @@ private:
             const std::int32_t state = b.cell[n].state;
             if (!isReached(state)) continue;
             frozen.setOn(n);
-            label[n] = state > 0 ? state : -classLabels_[outsideClass(state)];
+            label[n] = state > 0 ? state
+                                 : -classLabels_[isContactBoundary(state) ? contactBoundaryClass(state) : outsideClass(state)];
             time[n] = b.cell[n].time;
         }
         labels.setValueMask(frozen);
@@ -848,9 +854,10 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
                 continue;
             }
         }
-        // A voxel next to a frozen voxel of another class is a class voxel (it is in range) but
-        // does not expand: its front reaches no new voxel from it, so that a front that meets
-        // another class stops there and does not creep along that class's surface.
+        // A voxel next to a frozen voxel of another class does not expand (its front reaches no
+        // new voxel from it, so that a front that meets another class stops there and does not
+        // creep along that class's surface); it is a class voxel or a boundary voxel as
+        // options.contact says.
         bool contact = false;
         if (severalFronts) {
             auto otherClass = [&](auto dir) {
@@ -863,9 +870,15 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
             contact = otherClass(D0{}) || otherClass(D1{}) || otherClass(D2{}) || otherClass(D3{}) ||
                       otherClass(D4{}) || otherClass(D5{});
         }
-        cell.state = K;
+        const bool contactBoundary = contact && options.contact == ContactVoxels::Boundary;
+        cell.state = contactBoundary ? contactBoundaryState(classIndex) : K;
         if (++sinceProgress == 4096) progress.advance(sinceProgress), sinceProgress = 0;
         const bool lastOfBlock = --block.remaining == 0;
+        if (contactBoundary) {
+            ++boundary[classIndex];
+            if (lastOfBlock) domain.retire(ev.leaf);
+            continue;
+        }
         ++voxels[classIndex];
         const std::int32_t tag = tentativeState(classIndex);
         const std::int32_t outsideTag = outsideState(classIndex);

@@ -29,6 +29,16 @@ enum class ArrivalUpdate {
     NodeWeighted, ///< T(v) = min_w T(w) + h_vw / F(w) (the original Dijkstra-like update)
 };
 
+/// What a voxel next to a frozen voxel of another class becomes.
+enum class ContactVoxels {
+    /// A boundary voxel (label -L): not counted in the class's volume, not expanded. The
+    /// classes end a voxel apart, which keeps touching blurred objects (LM tubes) separate.
+    Boundary,
+    /// A class voxel (label L) that does not expand: counted, so a sheet a few voxels thick
+    /// (the jSR) keeps the layer where it meets the other classes.
+    Class,
+};
+
 struct FastMarchingOptions {
     /// Speed F = exp(-alpha |grad I|), |grad I| on intensities mapped to [0, 255] (active
     /// min -> 0, max -> 255), central differences per nm times the smallest voxel size (so
@@ -37,6 +47,7 @@ struct FastMarchingOptions {
     ArrivalUpdate update = ArrivalUpdate::Eikonal;
     /// Stop when the smallest arrival time in the heap exceeds this (nm / speed units).
     double maxArrivalTime = std::numeric_limits<double>::infinity();
+    ContactVoxels contact = ContactVoxels::Boundary;
     /// The name errors about seeds are reported under (the seeds file, for the CLI).
     std::string seedsSubject = "(seeds)";
 };

@@ -68,7 +68,9 @@ EmDyadResult segmentEmDyad(const GridT& image, const EmDyadOptions& options)
     }
     const std::vector<SegmentClass> twoClasses = {{"ttubule", 1, -std::numeric_limits<double>::infinity(), result.ttubuleMax},
                                                   {"background", 3}};
-    const SegmentationResult pass1 = multiSeededFastMarching(image, first, twoClasses, options.marching);
+    FastMarchingOptions marching = options.marching;
+    marching.contact = options.contact;
+    const SegmentationResult pass1 = multiSeededFastMarching(image, first, twoClasses, marching);
     result.firstPassTtubuleVoxels = pass1.classes[0].voxels;
 
     // Pass 2: the automatic seeds by distance to the T-tubule; manual seeds keep their class.
@@ -101,7 +103,7 @@ EmDyadResult segmentEmDyad(const GridT& image, const EmDyadOptions& options)
         {"ttubule", 1, -std::numeric_limits<double>::infinity(), result.ttubuleMax},
         {"jsr", 2, result.jsrMin, result.jsrMax},
         {"background", 3, result.jsrMax, std::numeric_limits<double>::infinity()}};
-    result.segmentation = multiSeededFastMarching(image, result.seeds, threeClasses, options.marching);
+    result.segmentation = multiSeededFastMarching(image, result.seeds, threeClasses, marching);
 
     // Drop the background class: its voxels and its boundary voxels become inactive (0).
     auto& labels = *result.segmentation.labels;

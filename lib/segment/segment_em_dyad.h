@@ -45,6 +45,9 @@ extern template AutomaticSegmentationResult segmentWithAutomaticSeeds<openvdb::F
 struct EmDyadOptions {
     DetectSeedsOptions seeds;
     FastMarchingOptions marching;
+    /// Overrides marching.contact in all three passes: voxels where two classes meet are
+    /// class voxels, so that the jSR sheet (4-5 voxels thick) keeps its contact layers.
+    ContactVoxels contact = ContactVoxels::Class;
     double jsrDistanceNm = 45.0; ///< seeds outside but within this of the T-tubule become jSR
     /// Intensity thresholds; NaN = automatic from the 3-level Otsu of the image (thresholds
     /// t0 < t1, class means m0 < m1 < m2: T-tubule, SR and edges, background) and the SR

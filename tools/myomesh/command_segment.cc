@@ -18,7 +18,7 @@ namespace myomesh::cli {
 namespace {
 
 struct SegmentArgs {
-    std::string input, output, seedsPath, arrivalPath, preset, update = "eikonal";
+    std::string input, output, seedsPath, arrivalPath, preset, update = "eikonal", contact;
     VolumeInputFlags in;
     bool autoSeeds = false;
     std::vector<std::string> classes = {"background", "object"};
@@ -87,12 +87,14 @@ void runSegment(const SegmentArgs& args, const CommonFlags& flags)
     marching.alpha = args.alpha;
     marching.update = args.update == "node-weighted" ? ArrivalUpdate::NodeWeighted : ArrivalUpdate::Eikonal;
     if (!args.seedsPath.empty()) marching.seedsSubject = args.seedsPath;
+    if (args.contact == "class") marching.contact = ContactVoxels::Class;
 
     SegmentationResult result;
     nlohmann::json extra = nlohmann::json::object();
     if (args.preset == "em-dyad") {
         EmDyadOptions o;
         o.marching = marching;
+        if (args.contact == "boundary") o.contact = ContactVoxels::Boundary;
         if (!args.seedsPath.empty()) o.extraSeeds = readSeeds(args.seedsPath, &image->transform());
         EmDyadResult r = segmentEmDyad(*image, o);
         result = std::move(r.segmentation);
@@ -182,6 +184,10 @@ std::vector<Command> addSegmentCommands(CLI::App& app, CommonFlags& flags)
             ->check(CLI::IsMember({"em-dyad"}));
         sub->add_option("--alpha", a->alpha, "Speed exp(-alpha |grad I|), gradient on intensities scaled to [0,255]")
             ->capture_default_str();
+        sub->add_option("--contact", a->contact,
+                        "Voxels where two classes meet: boundary (label -L, not counted; the default) or class "
+                        "(counted; the default with --preset em-dyad)")
+            ->check(CLI::IsMember({"boundary", "class"}));
         sub->add_option("--update", a->update, "eikonal (first-order upwind) or node-weighted (the original update)")
             ->check(CLI::IsMember({"eikonal", "node-weighted"}))->capture_default_str();
         sub->add_option("--range", a->ranges, "Intensity range a class may grow into, NAME:LO:HI (with --seeds)");
