@@ -163,6 +163,7 @@ TEST(CliRun, EmDyadPresetOnThePhantom)
     EXPECT_NEAR(j["against_truth"]["jsr"]["voxel_vs_truth_percent"].get<double>(), 0.0, 7.5);
     // Section 4.2: the volume-based thickness within 2 nm of the phantom's 16 nm.
     EXPECT_NEAR(j["jsr_thickness_nm"]["mesh_2V_over_A_nm"].get<double>(), 16.0, 2.0);
+    EXPECT_NEAR(j["jsr_thickness_nm"]["skeleton_2x_local_radius_nm"].get<double>(), 16.0, 2.0);
     EXPECT_NEAR(tt["mesh_vs_voxel_percent"].get<double>(), 0.0, 0.5);
     EXPECT_EQ(j["surfaces"]["ttubule"]["genus"], 0);
     EXPECT_NEAR(j["against_truth"]["jsr"]["mesh_vs_voxel_percent"].get<double>(), 0.0, 0.5);

@@ -776,3 +776,42 @@ TEST(Thinning, DISABLED_RandomTubes256)
 }
 
 } // namespace
+
+TEST(SkeletonGraph, SheetHalfThicknessIsExactOnBothSidesOfTheMiddle)
+{
+    // Axis-aligned and tilted slabs T voxels thick: every voxel of the slab, centred or not,
+    // measures T / 2 voxels (axis-aligned), where the nearest-background radius is up to half
+    // a voxel low.
+    for (int thickness : {4, 5}) {
+        openvdb::BoolGrid mask(false);
+        mask.setTransform(openvdb::math::Transform::createLinearTransform(3.5));
+        auto acc = mask.getAccessor();
+        for (int x = 0; x < thickness; ++x)
+            for (int y = -20; y <= 20; ++y)
+                for (int z = -20; z <= 20; ++z) acc.setValue(openvdb::Coord(x, y, z), true);
+        for (int x = 0; x < thickness; ++x) {
+            const openvdb::Coord c(x, 0, 0);
+            EXPECT_NEAR(myomesh::localHalfThicknessNm(mask, c), 3.5 * thickness / 2.0, 1e-9) << thickness << " " << x;
+            const double nearest = myomesh::localRadiusNm(mask, c);
+            EXPECT_LE(nearest, 3.5 * thickness / 2.0 + 1e-9);
+        }
+        // Off the middle of an even slab the nearest-background radius is half a voxel low.
+        if (thickness == 4) { EXPECT_NEAR(myomesh::localRadiusNm(mask, openvdb::Coord(1, 0, 0)), 3.5 * 1.5, 1e-9); }
+    }
+    // A slab 6 voxels thick tilted about z by 30 degrees: within a voxel of the truth.
+    openvdb::BoolGrid tilted(false);
+    tilted.setTransform(openvdb::math::Transform::createLinearTransform(1.0));
+    auto acc = tilted.getAccessor();
+    const double c30 = std::cos(M_PI / 6), s30 = std::sin(M_PI / 6);
+    for (int x = -20; x <= 20; ++x)
+        for (int y = -20; y <= 20; ++y)
+            for (int z = -10; z <= 10; ++z)
+                if (std::abs(c30 * x + s30 * y) < 3.0) acc.setValue(openvdb::Coord(x, y, z), true);
+    double sum = 0;
+    int n = 0;
+    for (int y = -6; y <= 6; ++y)
+        for (int x = -6; x <= 6; ++x)
+            if (std::abs(c30 * x + s30 * y) < 0.6) sum += myomesh::localHalfThicknessNm(tilted, openvdb::Coord(x, y, 0)), ++n;
+    ASSERT_GT(n, 0);
+    EXPECT_NEAR(sum / n, 3.0, 0.5);
+}

@@ -106,7 +106,10 @@ PseudoMolecule packSkeleton(const openvdb::BoolGrid& skeleton, const SkeletonPac
         if (!mask) throw Error(subject, "give the surface offset (tube radius or half thickness), or the mask it was thinned from");
         double sum = 0.0;
         std::uint64_t n = 0;
-        for (auto it = skeleton.tree().cbeginValueOn(); it; ++it, ++n) sum += localRadiusNm(*mask, it.getCoord());
+        // A sheet's skeleton voxel may sit half a voxel off its middle: measure both sides.
+        for (auto it = skeleton.tree().cbeginValueOn(); it; ++it, ++n)
+            sum += options.shape == BlobShape::Sheet ? localHalfThicknessNm(*mask, it.getCoord())
+                                                     : localRadiusNm(*mask, it.getCoord());
         offset = sum / double(n);
     }
 

@@ -177,8 +177,10 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
             // left empty. The improved surfaces are kept as they are (TetGen -Y): the volume
             // mesh's membranes are the MDL's triangles, and TetGen, which otherwise splits the
             // surfaces 2-3x to meet its quality bound next to them, does a third of the work.
+            // With -Y a 5 degree bound leaves slivers against the surfaces (1.7 degrees on the
+            // phantom); 10 degrees gives 10.0-164 degrees in 94 k tetrahedra.
             stage("tetmesh", "tetmesh", {"ttubule.off", "jsr.off"}, "dyad.vtu",
-                  {{"bound-sphere", 2.0}, {"hole", 1}, {"preserve-surface", true}}),
+                  {{"bound-sphere", 2.0}, {"hole", 1}, {"preserve-surface", true}, {"min-dihedral", 10.0}}),
         };
     } else if (preset == "lm-network") {
         p.stages = {
@@ -202,7 +204,7 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
             // Section 3.2 / Fig. 4G-H: tetrahedra between the bounding sphere and the network, the
             // tubes empty; the improved surface kept as it is (see em-dyad).
             stage("tetmesh", "tetmesh", {"network.off"}, "network.vtu",
-                  {{"bound-sphere", 1.5}, {"hole", 1}, {"preserve-surface", true}}),
+                  {{"bound-sphere", 1.5}, {"hole", 1}, {"preserve-surface", true}, {"min-dihedral", 10.0}}),
         };
     } else {
         throw Error("--preset", "unknown preset '" + preset + "' (em-dyad or lm-network)");

@@ -356,6 +356,41 @@ double localRadiusNm(const openvdb::BoolGrid& mask, const Coord& c, int maxVoxel
     return std::max(0.0, best - 0.5 * minH);
 }
 
+double localHalfThicknessNm(const openvdb::BoolGrid& mask, const Coord& c, int maxVoxels)
+{
+    const Vec3d h = mask.voxelSize();
+    const double minH = std::min({h[0], h[1], h[2]});
+    auto acc = mask.getConstAccessor();
+    auto inside = [&](const Coord& n) { return acc.isValueOn(n) && acc.getValue(n); };
+    // The nearest background voxel (the first found of the closest ones, in a fixed order).
+    double best = std::numeric_limits<double>::max();
+    Vec3d towards(0, 0, 0);
+    for (int k = 1; k <= maxVoxels; ++k) {
+        if (k * minH - 0.5 * minH > best) break;
+        for (int dz = -k; dz <= k; ++dz)
+            for (int dy = -k; dy <= k; ++dy)
+                for (int dx = -k; dx <= k; ++dx) {
+                    if (std::max({std::abs(dx), std::abs(dy), std::abs(dz)}) != k) continue;
+                    if (inside(c + Coord(dx, dy, dz))) continue;
+                    const Vec3d d(dx * h[0], dy * h[1], dz * h[2]);
+                    if (d.length() < best) best = d.length(), towards = d;
+                }
+    }
+    if (best == std::numeric_limits<double>::max()) return (maxVoxels + 0.5) * minH;
+    // The other side: step away from it in half voxels until the background.
+    const Vec3d u = towards / best;
+    double other = (maxVoxels + 1) * minH;
+    for (double t = 0.5 * minH; t <= maxVoxels * minH; t += 0.5 * minH) {
+        const Vec3d p = c.asVec3d() - Vec3d(u[0] * t / h[0], u[1] * t / h[1], u[2] * t / h[2]);
+        const Coord q(int(std::floor(p[0] + 0.5)), int(std::floor(p[1] + 0.5)), int(std::floor(p[2] + 0.5)));
+        if (inside(q)) continue;
+        const Coord d = q - c;
+        other = Vec3d(d.x() * h[0], d.y() * h[1], d.z() * h[2]).length();
+        break;
+    }
+    return 0.5 * (std::max(0.0, best - 0.5 * minH) + std::max(0.0, other - 0.5 * minH));
+}
+
 SkeletonGraph buildSkeletonGraph(const openvdb::BoolGrid& skeleton, const SkeletonGraphOptions& options)
 {
     Tracer tracer(skeleton, options);

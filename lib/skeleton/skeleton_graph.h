@@ -100,4 +100,10 @@ std::vector<openvdb::Vec3d> resampleBranch(const SkeletonBranch& branch, double 
 /// background voxel centre minus half the smallest voxel size, searched up to \p maxVoxels away.
 double localRadiusNm(const openvdb::BoolGrid& mask, const openvdb::Coord& c, int maxVoxels = 32);
 
+/// Local half thickness of a sheet-like \p mask at voxel \p c: half the sum of the distances
+/// from c to the background on both sides, along the direction to the nearest background
+/// voxel and opposite it (each minus half a voxel). Unlike localRadiusNm it is not biased low
+/// where c is off the sheet's middle (a sheet an even number of voxels thick).
+double localHalfThicknessNm(const openvdb::BoolGrid& mask, const openvdb::Coord& c, int maxVoxels = 32);
+
 } // namespace myomesh
