@@ -58,7 +58,8 @@ struct SegmentClassStats {
     std::uint64_t voxels = 0;         ///< voxels carrying the label (boundary voxels excluded)
     double volumeNm3 = 0.0;           ///< voxels x voxel volume
     /// Voxels this class's front reached outside its range and no other class took (they lie
-    /// past the class's intensity threshold: not part of its volume).
+    /// past the class's intensity threshold), and with ContactVoxels::Boundary its voxels next
+    /// to another class: not part of its volume.
     std::uint64_t boundaryVoxels = 0;
     std::uint64_t seeds = 0;          ///< distinct seed voxels of the class
 };
@@ -92,9 +93,10 @@ extern template openvdb::FloatGrid::Ptr fastMarchingSpeed<openvdb::FloatGrid>(co
 /// intensity range: a voxel it reaches outside the range gets no time from it and is left to
 /// the other classes (the first class whose range admits it and whose front reaches it takes
 /// it); one that no class takes ends as a boundary voxel (label -L) of the first front that
-/// reached it. A popped voxel is frozen as a class voxel of its front; when one of its
-/// 6-neighbours is a frozen class voxel of another class it does not expand (its front reaches
-/// no new voxel from it: fronts stop where they meet), otherwise its unfrozen active
+/// reached it. A popped voxel is frozen; when one of its 6-neighbours is a frozen class voxel
+/// of another class it does not expand (its front reaches no new voxel from it: fronts stop
+/// where they meet) and is a boundary voxel or a class voxel as options.contact says;
+/// otherwise it is a class voxel of its front and its unfrozen active
 /// 6-neighbours get a new tentative time from that class's frozen class voxels (so fronts of
 /// one class merge and fronts of two classes never mix their times). A seed outside its
 /// class's range starts no front. With \p speed given it is used instead of
