@@ -334,7 +334,12 @@ Vec3d principalAxis(const openvdb::BoolGrid& mask)
     return axis[big] < 0.0 ? -axis : axis;
 }
 
-double localRadiusNm(const openvdb::BoolGrid& mask, const Coord& c, int maxVoxels)
+namespace {
+
+/// The distance in nm from voxel c's centre to the nearest background voxel centre of \p mask
+/// (searched up to \p maxVoxels away; 0 when none) and, through \p towards, the offset to the
+/// first such voxel found in a fixed order.
+double nearestBackgroundNm(const openvdb::BoolGrid& mask, const Coord& c, int maxVoxels, Vec3d* towards)
 {
     const Vec3d h = mask.voxelSize();
     const double minH = std::min({h[0], h[1], h[2]});
@@ -349,10 +354,24 @@ double localRadiusNm(const openvdb::BoolGrid& mask, const Coord& c, int maxVoxel
                     if (std::max({std::abs(dx), std::abs(dy), std::abs(dz)}) != k) continue;
                     const Coord n = c + Coord(dx, dy, dz);
                     if (acc.isValueOn(n) && acc.getValue(n)) continue;
-                    best = std::min(best, Vec3d(dx * h[0], dy * h[1], dz * h[2]).length());
+                    const Vec3d d(dx * h[0], dy * h[1], dz * h[2]);
+                    if (d.length() < best) {
+                        best = d.length();
+                        if (towards) *towards = d;
+                    }
                 }
     }
-    if (best == std::numeric_limits<double>::max()) best = (maxVoxels + 1) * minH;
+    return best == std::numeric_limits<double>::max() ? 0.0 : best;
+}
+
+} // namespace
+
+double localRadiusNm(const openvdb::BoolGrid& mask, const Coord& c, int maxVoxels)
+{
+    const Vec3d h = mask.voxelSize();
+    const double minH = std::min({h[0], h[1], h[2]});
+    double best = nearestBackgroundNm(mask, c, maxVoxels, nullptr);
+    if (best == 0.0) best = (maxVoxels + 1) * minH;
     return std::max(0.0, best - 0.5 * minH);
 }
 
@@ -360,30 +379,17 @@ double localHalfThicknessNm(const openvdb::BoolGrid& mask, const Coord& c, int m
 {
     const Vec3d h = mask.voxelSize();
     const double minH = std::min({h[0], h[1], h[2]});
-    auto acc = mask.getConstAccessor();
-    auto inside = [&](const Coord& n) { return acc.isValueOn(n) && acc.getValue(n); };
-    // The nearest background voxel (the first found of the closest ones, in a fixed order).
-    double best = std::numeric_limits<double>::max();
     Vec3d towards(0, 0, 0);
-    for (int k = 1; k <= maxVoxels; ++k) {
-        if (k * minH - 0.5 * minH > best) break;
-        for (int dz = -k; dz <= k; ++dz)
-            for (int dy = -k; dy <= k; ++dy)
-                for (int dx = -k; dx <= k; ++dx) {
-                    if (std::max({std::abs(dx), std::abs(dy), std::abs(dz)}) != k) continue;
-                    if (inside(c + Coord(dx, dy, dz))) continue;
-                    const Vec3d d(dx * h[0], dy * h[1], dz * h[2]);
-                    if (d.length() < best) best = d.length(), towards = d;
-                }
-    }
-    if (best == std::numeric_limits<double>::max()) return (maxVoxels + 0.5) * minH;
-    // The other side: step away from it in half voxels until the background.
+    const double best = nearestBackgroundNm(mask, c, maxVoxels, &towards);
+    if (best == 0.0) return (maxVoxels + 0.5) * minH;
+    // The other side: step away from the nearest background in half voxels until the background.
+    auto acc = mask.getConstAccessor();
     const Vec3d u = towards / best;
     double other = (maxVoxels + 1) * minH;
     for (double t = 0.5 * minH; t <= maxVoxels * minH; t += 0.5 * minH) {
         const Vec3d p = c.asVec3d() - Vec3d(u[0] * t / h[0], u[1] * t / h[1], u[2] * t / h[2]);
         const Coord q(int(std::floor(p[0] + 0.5)), int(std::floor(p[1] + 0.5)), int(std::floor(p[2] + 0.5)));
-        if (inside(q)) continue;
+        if (acc.isValueOn(q) && acc.getValue(q)) continue;
         const Coord d = q - c;
         other = Vec3d(d.x() * h[0], d.y() * h[1], d.z() * h[2]).length();
         break;
