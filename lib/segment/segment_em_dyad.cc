@@ -68,9 +68,7 @@ EmDyadResult segmentEmDyad(const GridT& image, const EmDyadOptions& options)
     }
     const std::vector<SegmentClass> twoClasses = {{"ttubule", 1, -std::numeric_limits<double>::infinity(), result.ttubuleMax},
                                                   {"background", 3}};
-    FastMarchingOptions marching = options.marching;
-    marching.contact = options.contact;
-    const SegmentationResult pass1 = multiSeededFastMarching(image, first, twoClasses, marching);
+    const SegmentationResult pass1 = multiSeededFastMarching(image, first, twoClasses, options.marching);
     result.firstPassTtubuleVoxels = pass1.classes[0].voxels;
 
     // Pass 2: the automatic seeds by distance to the T-tubule; manual seeds keep their class.
@@ -103,7 +101,7 @@ EmDyadResult segmentEmDyad(const GridT& image, const EmDyadOptions& options)
         {"ttubule", 1, -std::numeric_limits<double>::infinity(), result.ttubuleMax},
         {"jsr", 2, result.jsrMin, result.jsrMax},
         {"background", 3, result.jsrMax, std::numeric_limits<double>::infinity()}};
-    result.segmentation = multiSeededFastMarching(image, result.seeds, threeClasses, marching);
+    result.segmentation = multiSeededFastMarching(image, result.seeds, threeClasses, options.marching);
 
     // Drop the background class: its voxels and its boundary voxels become inactive (0).
     auto& labels = *result.segmentation.labels;

@@ -44,10 +44,13 @@ extern template AutomaticSegmentationResult segmentWithAutomaticSeeds<openvdb::F
 
 struct EmDyadOptions {
     DetectSeedsOptions seeds;
-    FastMarchingOptions marching;
-    /// Overrides marching.contact in all three passes: voxels where two classes meet are
-    /// class voxels, so that the jSR sheet (4-5 voxels thick) keeps its contact layers.
-    ContactVoxels contact = ContactVoxels::Class;
+    /// The march of all three passes. Voxels where two classes meet are class voxels by
+    /// default here, so that the jSR sheet (4-5 voxels thick) keeps its contact layers.
+    FastMarchingOptions marching = [] {
+        FastMarchingOptions m;
+        m.contact = ContactVoxels::Class;
+        return m;
+    }();
     double jsrDistanceNm = 45.0; ///< seeds outside but within this of the T-tubule become jSR
     /// Intensity thresholds; NaN = automatic from the 3-level Otsu of the image (thresholds
     /// t0 < t1, class means m0 < m1 < m2: T-tubule, SR and edges, background) and the SR

@@ -94,7 +94,7 @@ void runSegment(const SegmentArgs& args, const CommonFlags& flags)
     if (args.preset == "em-dyad") {
         EmDyadOptions o;
         o.marching = marching;
-        if (args.contact == "boundary") o.contact = ContactVoxels::Boundary;
+        o.marching.contact = args.contact == "boundary" ? ContactVoxels::Boundary : ContactVoxels::Class;
         if (!args.seedsPath.empty()) o.extraSeeds = readSeeds(args.seedsPath, &image->transform());
         EmDyadResult r = segmentEmDyad(*image, o);
         result = std::move(r.segmentation);
