@@ -46,7 +46,32 @@ std::string optionValue(const json& value, const std::string& key)
 
 bool isRunFile(const std::string& s) { return !s.empty() && s != "$input" && s[0] != '/'; }
 
+/// A stage's "skip_unless_label" object; \p where is its key for the errors.
+SkipUnlessLabel parseSkipUnlessLabel(const json& j, const std::string& where, const std::set<std::string>& produced)
+{
+    if (!j.is_object()) throw Error(where, "expected an object {\"file\": \"labels.vdb\", \"label\": 2, \"name\": \"jsr\"}");
+    for (const auto& [key, value] : j.items())
+        if (key != "file" && key != "label" && key != "name") throw Error(where + "." + key, "unknown key (expected file, label, name)");
+    SkipUnlessLabel c;
+    if (!j.contains("file") || !j["file"].is_string() || j["file"].get<std::string>().empty())
+        throw Error(where + ".file", "expected the label file's name (a file an earlier stage makes)");
+    c.file = j["file"].get<std::string>();
+    if (!isRunFile(c.file) || !produced.count(c.file))
+        throw Error(where + ".file", "'" + c.file + "' is made by no earlier stage");
+    if (!j.contains("label") || !j["label"].is_number_integer()) throw Error(where + ".label", "expected an integer label");
+    c.label = j["label"].get<int>();
+    if (j.contains("name")) {
+        if (!j["name"].is_string()) throw Error(where + ".name", "expected a string (what the label is, for the messages)");
+        c.name = j["name"].get<std::string>();
+    }
+    return c;
+}
+
 } // namespace
+
+bool isOptionalInput(const std::string& input) { return !input.empty() && input[0] == '?'; }
+
+std::string inputFile(const std::string& input) { return isOptionalInput(input) ? input.substr(1) : input; }
 
 PipelineConfig parsePipelineConfig(const json& config, const std::string& subject)
 {
@@ -78,8 +103,8 @@ PipelineConfig parsePipelineConfig(const json& config, const std::string& subjec
         const json& s = stages[i];
         if (!s.is_object()) throw Error(where, "expected an object");
         for (const auto& [key, value] : s.items())
-            if (key != "name" && key != "command" && key != "inputs" && key != "output" && key != "options")
-                throw Error(where + "." + key, "unknown key (expected name, command, inputs, output, options)");
+            if (key != "name" && key != "command" && key != "inputs" && key != "output" && key != "options" && key != "skip_unless_label")
+                throw Error(where + "." + key, "unknown key (expected name, command, inputs, output, options, skip_unless_label)");
         StageSpec stage;
         if (!s.contains("command") || !s["command"].is_string()) throw Error(where + ".command", "missing: the myomesh subcommand to run");
         stage.command = s["command"].get<std::string>();
@@ -93,8 +118,13 @@ PipelineConfig parsePipelineConfig(const json& config, const std::string& subjec
             const json& in = s["inputs"];
             if (!in.is_array()) throw Error(where + ".inputs", "expected a list of files");
             for (std::size_t k = 0; k < in.size(); ++k) {
-                if (!in[k].is_string()) throw Error(where + ".inputs[" + std::to_string(k) + "]", "expected a file name");
-                stage.inputs.push_back(in[k].get<std::string>());
+                const std::string at = where + ".inputs[" + std::to_string(k) + "]";
+                if (!in[k].is_string()) throw Error(at, "expected a file name");
+                const std::string f = in[k].get<std::string>();
+                // Only a file of the run folder can be left out, because only a stage can be skipped.
+                if (isOptionalInput(f) && !isRunFile(inputFile(f)))
+                    throw Error(at, "'" + f + "': only a file an earlier stage makes can be optional (\"?file\")");
+                stage.inputs.push_back(f);
             }
         }
         if (stage.inputs.empty()) throw Error(where + ".inputs", "missing: the stage's input files");
@@ -113,6 +143,7 @@ PipelineConfig parsePipelineConfig(const json& config, const std::string& subjec
                 if (key.empty() || key[0] == '-') throw Error(where + ".options." + key, "write option names without dashes");
             }
         }
+        if (s.contains("skip_unless_label")) stage.skipUnlessLabel = parseSkipUnlessLabel(s["skip_unless_label"], where + ".skip_unless_label", produced);
         for (const std::string& f : stageInputFiles(stage))
             if (!produced.count(f))
                 throw Error(where + ".inputs", "'" + f + "' is made by no earlier stage (use \"$input\" for the pipeline's input)");
@@ -141,7 +172,7 @@ namespace {
 
 StageSpec stage(std::string name, std::string command, std::vector<std::string> inputs, std::string output, json options = json::object())
 {
-    return {std::move(name), std::move(command), std::move(inputs), std::move(output), std::move(options)};
+    return {std::move(name), std::move(command), std::move(inputs), std::move(output), std::move(options), std::nullopt};
 }
 
 } // namespace
@@ -243,6 +274,10 @@ json pipelineConfigJson(const PipelineConfig& config)
     for (const StageSpec& s : config.stages) {
         json st{{"name", s.name}, {"command", s.command}, {"inputs", s.inputs}, {"options", s.options}};
         if (!s.output.empty()) st["output"] = s.output;
+        if (s.skipUnlessLabel) {
+            st["skip_unless_label"] = {{"file", s.skipUnlessLabel->file}, {"label", s.skipUnlessLabel->label}};
+            if (!s.skipUnlessLabel->name.empty()) st["skip_unless_label"]["name"] = s.skipUnlessLabel->name;
+        }
         j["stages"].push_back(st);
     }
     return j;
@@ -255,7 +290,7 @@ std::vector<std::string> stageArguments(const StageSpec& stage, const PipelineCo
         return isRunFile(f) ? runDir + "/" + f : f;
     };
     std::vector<std::string> args;
-    for (const std::string& f : stage.inputs) args.push_back(resolve(f));
+    for (const std::string& f : stage.inputs) args.push_back(resolve(inputFile(f)));
     if (!stage.output.empty()) {
         if (stage.command != "convert") args.push_back("-o"); // convert IN OUT
         args.push_back(runDir + "/" + stage.output);
@@ -282,7 +317,7 @@ std::vector<std::string> stageInputFiles(const StageSpec& stage)
 {
     std::vector<std::string> files;
     for (const std::string& f : stage.inputs)
-        if (isRunFile(f)) files.push_back(f);
+        if (isRunFile(inputFile(f))) files.push_back(inputFile(f));
     for (const auto& [key, value] : stage.options.items())
         if (value.is_string()) {
             const std::string v = value.get<std::string>();
@@ -291,6 +326,7 @@ std::vector<std::string> stageInputFiles(const StageSpec& stage)
                 key != "histogram" && key != "arrival")
                 files.push_back(v.substr(1));
         }
+    if (stage.skipUnlessLabel) files.push_back(stage.skipUnlessLabel->file);
     return files;
 }
 

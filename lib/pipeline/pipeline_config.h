@@ -13,19 +13,34 @@
 /// paths are files in the run folder); `options` become `--key value` (true: a bare flag,
 /// false: left out, a list: one comma-separated value); option values that name files made
 /// by an earlier stage are written as "@file".
+///
+/// A stage may be skipped: one with "skip_unless_label" when its label file has no voxel of
+/// that label (the em-dyad recipe on data that cannot resolve a jSR), and then every stage
+/// that reads a skipped stage's output. An input written "?file" is optional: the stage
+/// runs without it when the stage that makes it was skipped.
 #include <nlohmann/json.hpp>
 
+#include <optional>
 #include <string>
 #include <vector>
 
 namespace myomesh {
 
+/// "skip_unless_label": {"file": "labels.vdb", "label": 2, "name": "jsr"}: skip the stage
+/// (and the ones that read its output) when \p file has no voxel of \p label.
+struct SkipUnlessLabel {
+    std::string file; ///< a label grid in the run folder, made by an earlier stage
+    int label = 0;
+    std::string name; ///< what the label is, for the messages (may be empty)
+};
+
 struct StageSpec {
     std::string name;                ///< unique within the pipeline
     std::string command;             ///< the myomesh subcommand
-    std::vector<std::string> inputs; ///< positional inputs as written in the configuration
+    std::vector<std::string> inputs; ///< positional inputs as written in the configuration ("?file": optional)
     std::string output;              ///< -o (a file in the run folder), may be empty
     nlohmann::json options = nlohmann::json::object();
+    std::optional<SkipUnlessLabel> skipUnlessLabel;
 };
 
 struct PipelineConfig {
@@ -63,7 +78,14 @@ nlohmann::json pipelineConfigJson(const PipelineConfig& config);
 /// files resolved against \p runDir.
 std::vector<std::string> stageArguments(const StageSpec& stage, const PipelineConfig& config, const std::string& runDir);
 
-/// The run-folder files a stage reads (its inputs and "@file" option values).
+/// The run-folder files a stage reads: its inputs (optional ones without the '?'), its
+/// "@file" option values and its skip_unless_label file.
 std::vector<std::string> stageInputFiles(const StageSpec& stage);
+
+/// Whether a positional input is optional ("?file").
+bool isOptionalInput(const std::string& input);
+
+/// A positional input's file, without the '?' of an optional one.
+std::string inputFile(const std::string& input);
 
 } // namespace myomesh

@@ -4,6 +4,9 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "core/provenance.h"
+#include "io/volume_file.h"
+
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -12,6 +15,9 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <optional>
+#include <set>
 
 namespace myomesh {
 
@@ -56,6 +62,23 @@ json readJsonFile(const std::string& path)
     }
 }
 
+std::string skipUnlessLabelReason(const SkipUnlessLabel& condition, const std::string& labelFile)
+{
+    // OpenVDB frees a tree with a parallel loop. In an arena of one thread TBB starts no
+    // workers in `run`, whose stages would otherwise have to exec a fresh myomesh, not fork.
+    tbb::task_arena serial(1);
+    bool found = false;
+    serial.execute([&] {
+        const VolumePtr labels = readVolume(labelFile); // a label grid stays as it is
+        visitVolume(*labels, [&](const auto& grid) {
+            for (auto it = grid.cbeginValueOn(); it && !found; ++it) found = double(*it) == double(condition.label);
+        });
+    });
+    if (found) return "";
+    return condition.file + " has no voxel of label " + std::to_string(condition.label) +
+           (condition.name.empty() ? "" : " (" + condition.name + ")");
+}
+
 namespace {
 
 std::string nowIso8601()
@@ -64,6 +87,63 @@ std::string nowIso8601()
     char text[32];
     std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
     return text;
+}
+
+/// Why a stage's output is missing from this run: the reason, and the stage that was skipped.
+struct SkippedOutput {
+    std::string reason, stage;
+};
+
+/// What one stage does in this run.
+struct StagePlan {
+    std::string skipped;              ///< why the stage is skipped; empty when it runs
+    bool undecided = false;           ///< (before the run) it reads a file whose stage may yet be skipped
+    StageSpec asRun;                  ///< the stage without the optional inputs that skipped stages did not make
+    std::vector<std::string> dropped; ///< those inputs
+};
+
+/// Decides one stage from what the stages before it did: skipped when it reads the output of
+/// a skipped stage (other than an optional input, which is left out), when every input was
+/// left out, or when its skip_unless_label condition says so; undecided when it reads a file
+/// of an undecided stage. \p condition gives the condition's reason, "" (runs), or nullopt
+/// (undecided: its file is rewritten before the stage).
+StagePlan planStage(const StageSpec& stage, const std::map<std::string, SkippedOutput>& skippedOutputs,
+                    const std::set<std::string>& undecidedOutputs,
+                    const std::function<std::optional<std::string>(const SkipUnlessLabel&)>& condition)
+{
+    StagePlan plan;
+    plan.asRun = stage;
+    plan.asRun.inputs.clear();
+    StageSpec required = stage;
+    required.inputs.clear();
+    for (const std::string& in : stage.inputs) {
+        if (!isOptionalInput(in)) required.inputs.push_back(in);
+        if (isOptionalInput(in) && skippedOutputs.count(inputFile(in))) plan.dropped.push_back(inputFile(in));
+        else plan.asRun.inputs.push_back(in);
+    }
+    const std::vector<std::string> requiredFiles = stageInputFiles(required);
+    for (const std::string& f : requiredFiles) {
+        const auto skipped = skippedOutputs.find(f);
+        if (skipped != skippedOutputs.end()) {
+            plan.skipped = skipped->second.reason;
+            return plan;
+        }
+    }
+    if (plan.asRun.inputs.empty()) {
+        plan.skipped = skippedOutputs.at(plan.dropped.front()).reason;
+        return plan;
+    }
+    for (const std::string& f : requiredFiles)
+        if (undecidedOutputs.count(f)) {
+            plan.undecided = true;
+            return plan;
+        }
+    if (stage.skipUnlessLabel) {
+        const std::optional<std::string> reason = condition(*stage.skipUnlessLabel);
+        if (!reason) plan.undecided = true;
+        else plan.skipped = *reason;
+    }
+    return plan;
 }
 
 } // namespace
@@ -90,14 +170,36 @@ json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options
             return std::find(options.onlyStages.begin(), options.onlyStages.end(), config.stages[i].name) != options.onlyStages.end();
         return i >= first;
     };
-    // Inputs of a partial run must already be in the folder.
-    for (std::size_t i = 0; i < config.stages.size(); ++i) {
-        if (!selected(i)) continue;
-        for (const std::string& f : stageInputFiles(config.stages[i])) {
-            bool madeNow = false;
-            for (std::size_t k = 0; k < i; ++k) madeNow |= selected(k) && config.stages[k].output == f;
-            if (!madeNow && !fs::exists(dir + "/" + f))
-                throw Error(dir + "/" + f, "missing: stage '" + config.stages[i].name + "' reads it; run the earlier stages first");
+    // skip_unless_label answers by file and label; forgotten when a stage rewrites the file.
+    std::map<std::string, std::map<int, std::string>> labelReasons;
+    auto labelReason = [&](const SkipUnlessLabel& c) {
+        std::map<int, std::string>& byLabel = labelReasons[c.file];
+        auto it = byLabel.find(c.label);
+        if (it == byLabel.end()) it = byLabel.emplace(c.label, skipUnlessLabelReason(c, dir + "/" + c.file)).first;
+        return it->second;
+    };
+    // Inputs of a partial run must already be in the folder, unless their stage is skipped.
+    // Which stages are skipped is known from the folder's files, except for conditions on a
+    // file that a selected stage rewrites first: those are decided when the run gets there.
+    {
+        std::map<std::string, SkippedOutput> skipped;
+        std::set<std::string> undecided, madeNow;
+        for (std::size_t i = 0; i < config.stages.size(); ++i) {
+            const StageSpec& stage = config.stages[i];
+            const StagePlan plan = planStage(stage, skipped, undecided, [&](const SkipUnlessLabel& c) -> std::optional<std::string> {
+                if (madeNow.count(c.file)) return std::nullopt;
+                if (!fs::exists(dir + "/" + c.file)) return std::string(); // a missing input, reported below where it matters
+                return labelReason(c);
+            });
+            if (selected(i) && plan.skipped.empty() && !plan.undecided)
+                for (const std::string& f : stageInputFiles(plan.asRun))
+                    if (!madeNow.count(f) && !undecided.count(f) && !fs::exists(dir + "/" + f))
+                        throw Error(dir + "/" + f, "missing: stage '" + stage.name + "' reads it; run the earlier stages first");
+            if (!stage.output.empty()) {
+                if (plan.undecided) undecided.insert(stage.output);
+                else if (!plan.skipped.empty()) skipped[stage.output] = {plan.skipped, stage.name};
+                else if (selected(i)) madeNow.insert(stage.output);
+            }
         }
     }
     if (!config.input.empty() && !fs::exists(config.input)) throw Error(config.input, "cannot open: No such file or directory");
@@ -113,15 +215,62 @@ json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options
     }
     manifest["stages"] = json::array();
     const auto start = std::chrono::steady_clock::now();
+    const std::string count = std::to_string(config.stages.size());
+    std::map<std::string, SkippedOutput> skipped;
+    std::set<std::string> announced; // the skip reasons stderr has given
     for (std::size_t i = 0; i < config.stages.size(); ++i) {
         const StageSpec& stage = config.stages[i];
         const std::string resultPath = dir + "/" + stage.name + ".json";
+        const std::string logPath = dir + "/" + stage.name + ".log";
         json entry{{"name", stage.name}, {"command", stage.command}};
-        const std::vector<std::string> args = stageArguments(stage, config, dir);
+        if (!stage.output.empty()) entry["output"] = stage.output;
+        StagePlan plan;
+        try {
+            plan = planStage(stage, skipped, {}, [&](const SkipUnlessLabel& c) {
+                // Missing only for a stage that is not rerun and was never run: it is not skipped.
+                return fs::exists(dir + "/" + c.file) ? labelReason(c) : std::string();
+            });
+        } catch (const Error& e) {
+            // An unreadable label file ends the run as a failed stage would.
+            std::ofstream(logPath) << "myomesh: error: " << e.what() << "\n";
+            entry["exit_code"] = 1;
+            entry["error"] = e.what();
+            entry["log"] = logPath;
+            manifest["stages"].push_back(entry);
+            manifest["failed_stage"] = {{"name", stage.name}, {"error", entry["error"]}, {"log", logPath}};
+            break;
+        }
+        const std::vector<std::string> args = stageArguments(plan.asRun, config, dir);
         std::string line = "myomesh " + stage.command;
         for (const std::string& a : args) line += " " + a;
         entry["command_line"] = line;
-        if (!stage.output.empty()) entry["output"] = stage.output;
+        if (!plan.skipped.empty()) {
+            entry["skipped"] = plan.skipped;
+            if (!selected(i)) entry["rerun"] = false;
+            manifest["stages"].push_back(entry);
+            if (!stage.output.empty()) skipped[stage.output] = {plan.skipped, stage.name};
+            if (!selected(i)) continue;
+            // An output (or log) left by an earlier run on other data would be read as this run's.
+            std::error_code ignored;
+            if (!stage.output.empty()) fs::remove(dir + "/" + stage.output, ignored);
+            fs::remove(logPath, ignored);
+            labelReasons.erase(stage.output);
+            writeJsonFile(resultPath, {{"skipped", plan.skipped}});
+            if (!options.quiet && announced.insert(plan.skipped).second) {
+                // One line for this stage and the later selected ones skipped for the same reason.
+                std::string names = stage.name;
+                std::map<std::string, SkippedOutput> later = skipped;
+                for (std::size_t k = i + 1; k < config.stages.size(); ++k) {
+                    const StagePlan p = planStage(config.stages[k], later, {}, [](const SkipUnlessLabel&) { return std::string(); });
+                    if (p.skipped.empty()) continue;
+                    if (!config.stages[k].output.empty()) later[config.stages[k].output] = {p.skipped, config.stages[k].name};
+                    if (selected(k) && p.skipped == plan.skipped) names += ", " + config.stages[k].name;
+                }
+                note("[" + std::to_string(i + 1) + "/" + count + "] skipped " + names + ": " + plan.skipped);
+            }
+            continue;
+        }
+        if (!plan.dropped.empty()) entry["dropped_inputs"] = plan.dropped;
         if (!selected(i)) {
             json previous = readJsonFile(resultPath);
             entry["rerun"] = false;
@@ -133,9 +282,12 @@ json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options
             manifest["stages"].push_back(entry);
             continue;
         }
-        if (!options.quiet) note("[" + std::to_string(i + 1) + "/" + std::to_string(config.stages.size()) + "] " + stage.name + ": " + line);
-        const std::string logPath = dir + "/" + stage.name + ".log";
-        StageRun run = runner(stage, args, logPath);
+        if (!options.quiet) {
+            std::string without;
+            for (const std::string& f : plan.dropped) without += (without.empty() ? "" : ", ") + f + " (" + skipped.at(f).stage + " was skipped)";
+            note("[" + std::to_string(i + 1) + "/" + count + "] " + stage.name + ": " + line + (without.empty() ? "" : "; without " + without));
+        }
+        StageRun run = runner(plan.asRun, args, logPath);
         if (run.exitCode != 0) {
             // Keep what the earlier stages made: the manifest says which stage failed and why.
             entry["exit_code"] = run.exitCode;
@@ -150,6 +302,7 @@ json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options
         entry["seconds"] = run.seconds;
         entry["peak_memory_mib"] = run.peakMemoryMiB;
         entry["result"] = run.result;
+        labelReasons.erase(stage.output);
         writeJsonFile(resultPath, {{"seconds_wall", run.seconds}, {"peak_memory_mib", run.peakMemoryMiB}, {"result", run.result}});
         manifest["stages"].push_back(entry);
     }

@@ -37,8 +37,17 @@ struct RunPipelineOptions {
 
 /// Runs the stages in order and returns the manifest (also written to runDir/manifest.json).
 /// A stage that fails ends the run: the manifest then has "failed_stage" {name, error, log}
-/// and the earlier stages' files stay. Throws Error for problems found before any stage runs.
+/// and the earlier stages' files stay. A skipped stage (skip_unless_label, or it reads a
+/// skipped stage's output) gets "skipped": the reason, and a `<stage>.json` that says so; its
+/// earlier output and log are removed. A stage run without an optional input lists it in
+/// "dropped_inputs". Throws Error for problems found before any stage runs.
 nlohmann::json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options, const StageRunner& runner);
+
+/// Why a stage's skip_unless_label condition skips it ("labels.vdb has no voxel of label 2
+/// (jsr)"), or "" when \p labelFile (the condition's file in the run folder) has such a
+/// voxel. Reads the file serially, so `run` starts no threads of its own (its stages are
+/// forks, which need that). Throws Error(labelFile, ...).
+std::string skipUnlessLabelReason(const SkipUnlessLabel& condition, const std::string& labelFile);
 
 /// Writes \p j (indented) to \p path atomically; throws Error(path, ...).
 void writeJsonFile(const std::string& path, const nlohmann::json& j);
