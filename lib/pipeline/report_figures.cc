@@ -20,7 +20,7 @@ std::vector<std::pair<std::string, std::string>> stageOutputs(const json& manife
 {
     std::vector<std::pair<std::string, std::string>> outputs; // (stage name, file)
     for (const json& s : manifest["stages"])
-        if (s["command"] == command && s.contains("output")) outputs.emplace_back(s["name"], s["output"]);
+        if (s["command"] == command && s.contains("output") && !s.contains("skipped")) outputs.emplace_back(s["name"], s["output"]);
     return outputs;
 }
 

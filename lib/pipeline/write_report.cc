@@ -5,6 +5,7 @@
 #include "pipeline/report_figures.h"
 #include "pipeline/run_pipeline.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -37,6 +38,54 @@ json readTruth(const std::string& input)
 {
     if (input.empty()) return nullptr;
     return readJsonFile((fs::path(input).parent_path() / "truth.json").string());
+}
+
+/// The report's paragraph on the stages skipped for one reason (\p stages, in order; the
+/// first is the one whose skip_unless_label failed): what was not found and what numbers that
+/// leaves out, so that a missing jSR reads as a finding of the segmentation, not a failure.
+std::string skippedParagraph(const std::vector<std::string>& stages, const std::string& reason, const json& manifest)
+{
+    const json& config = manifest["configuration"];
+    json condition = nullptr;
+    for (const json& s : config["stages"])
+        if (s["name"] == stages.front() && s.contains("skip_unless_label")) condition = s["skip_unless_label"];
+    std::string text;
+    if (condition.is_null()) {
+        text = "**Skipped:** " + reason;
+    } else {
+        const std::string file = condition["file"], label = std::to_string(condition["label"].get<int>());
+        const std::string what = condition.contains("name") ? condition["name"].get<std::string>() : "label " + label;
+        bool segmented = false;
+        for (const json& s : config["stages"]) segmented |= s.value("output", "") == file && s["command"] == "segment";
+        text = std::string(segmented ? "**The segmentation found no " : "**No ") + what + ":** `" + file + "` has no voxel of label " + label;
+    }
+    text += ", so these stages were skipped:";
+    std::vector<std::string> missing;
+    auto add = [&](const std::string& item) {
+        if (std::find(missing.begin(), missing.end(), item) == missing.end()) missing.push_back(item);
+    };
+    for (std::size_t i = 0; i < stages.size(); ++i) {
+        text += std::string(i ? "," : "") + " `" + stages[i] + "`";
+        for (const json& s : manifest["stages"]) {
+            if (s["name"] != stages[i]) continue;
+            const std::string command = s["command"], name = surfaceName(s, config);
+            const json options = stageOptions(s, config);
+            if (command == "surface" || command == "improve") {
+                add("the " + name + " surface and its volume (against the voxels and the truth)");
+                if (name.find("jsr") != std::string::npos) add("the jSR thickness (section 4.2)");
+            }
+            if (command == "pack" && options.value("shape", "") == "sheet" && options.value("mode", "") == "skeleton")
+                add("the jSR thickness (section 4.2)");
+            if (command == "tetmesh") add("the tetrahedral mesh");
+        }
+    }
+    text += ".";
+    if (!missing.empty()) {
+        text += " Not available:";
+        for (std::size_t i = 0; i < missing.size(); ++i) text += std::string(i ? ";" : "") + " " + missing[i];
+        text += ".";
+    }
+    return text + "\n\n";
 }
 
 double percentDifference(double value, double reference) { return reference != 0.0 ? 100.0 * (value / reference - 1.0) : 0.0; }
@@ -83,6 +132,10 @@ json pipelineKeyNumbers(const json& manifest, const std::string& runDir)
     }
     k["voxel_volumes_nm3"] = voxel;
     k["surfaces"] = surface;
+    json skipped = json::object();
+    for (const json& stage : manifest["stages"])
+        if (stage.contains("skipped")) skipped[stage["name"].get<std::string>()] = stage["skipped"];
+    if (!skipped.empty()) k["skipped_stages"] = skipped;
     if (!tets.is_null()) {
         k["tetrahedral"] = {{"tetrahedra", tets.value("tetrahedra", 0)}, {"min_dihedral_deg", tets.value("min_dihedral_deg", 0.0)},
                             {"max_dihedral_deg", tets.value("max_dihedral_deg", 0.0)}, {"regions", tets.value("regions", json::array())}};
@@ -144,6 +197,23 @@ std::string writePipelineReport(const json& manifest, const std::string& runDir)
         md << "**The run stopped at stage `" << manifest["failed_stage"]["name"].get<std::string>() << "`:** "
            << manifest["failed_stage"]["error"].get<std::string>() << " (log: `" << manifest["failed_stage"]["log"].get<std::string>()
            << "`). The numbers below are those of the stages before it.\n\n";
+    {
+        std::vector<std::pair<std::string, std::vector<std::string>>> skipped; // reason, stages
+        for (const json& s : manifest["stages"]) {
+            if (!s.contains("skipped")) continue;
+            const std::string reason = s["skipped"];
+            auto group = std::find_if(skipped.begin(), skipped.end(), [&](const auto& g) { return g.first == reason; });
+            if (group == skipped.end()) group = skipped.insert(skipped.end(), {reason, {}});
+            group->second.push_back(s["name"]);
+        }
+        for (const auto& [reason, stages] : skipped) md << skippedParagraph(stages, reason, manifest);
+        for (const json& s : manifest["stages"])
+            if (s.contains("dropped_inputs")) {
+                md << "Stage `" << s["name"].get<std::string>() << "` ran without";
+                for (const json& f : s["dropped_inputs"]) md << " `" << f.get<std::string>() << "`";
+                md << " (made by a skipped stage).\n\n";
+            }
+    }
     const std::vector<ReportFigure> figures = writeReportFigures(manifest, runDir);
     for (const ReportFigure& f : figures) md << "![" << f.caption << "](" << f.file << ")\n\n*" << f.caption << "*\n\n";
 
@@ -216,9 +286,15 @@ std::string writePipelineReport(const json& manifest, const std::string& runDir)
         md << "\n";
     }
     md << "## Stages\n\n| stage | command | seconds | peak memory (MiB) | output |\n|---|---|---|---|---|\n";
-    for (const json& s : manifest["stages"])
-        md << "| " << s["name"].get<std::string>() << " | " << s["command"].get<std::string>() << " | " << fmt(s.value("seconds", 0.0), 3) << " | "
-           << fmt(s.value("peak_memory_mib", 0.0), 4) << " | " << (s.contains("error") ? "failed" : s.value("output", std::string())) << " |\n";
+    for (const json& s : manifest["stages"]) {
+        md << "| " << s["name"].get<std::string>() << " | " << s["command"].get<std::string>() << " | ";
+        if (s.contains("skipped")) {
+            md << "– | – | skipped |\n";
+            continue;
+        }
+        md << fmt(s.value("seconds", 0.0), 3) << " | " << fmt(s.value("peak_memory_mib", 0.0), 4) << " | "
+           << (s.contains("error") ? "failed" : s.value("output", std::string())) << " |\n";
+    }
     md << "\nEvery stage's command line, result and log are in `manifest.json`, `<stage>.json` and `<stage>.log`; "
           "rerun one with `myomesh run ... --stage NAME`.\n";
     // Histograms the stages wrote.
