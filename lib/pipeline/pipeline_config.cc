@@ -175,6 +175,12 @@ StageSpec stage(std::string name, std::string command, std::vector<std::string> 
     return {std::move(name), std::move(command), std::move(inputs), std::move(output), std::move(options), std::nullopt};
 }
 
+StageSpec skipUnlessLabel(StageSpec s, SkipUnlessLabel condition)
+{
+    s.skipUnlessLabel = std::move(condition);
+    return s;
+}
+
 } // namespace
 
 PipelineConfig presetPipeline(const std::string& preset, const std::string& input)
@@ -187,7 +193,11 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
             stage("preprocess", "preprocess", {"$input"}, "preprocessed.vdb"),
             stage("segment", "segment", {"preprocessed.vdb"}, "labels.vdb", {{"preset", "em-dyad"}}),
             stage("ttubule_pack", "pack", {"labels.vdb"}, "ttubule.pqr", {{"mode", "boundary"}, {"label", 1}, {"depth", 2}, {"radius", 1}}),
-            stage("jsr_skeleton", "skeleton", {"labels.vdb"}, "jsr_skeleton.vdb", {{"mode", "surface"}, {"label", 2}}),
+            // A segmentation without a jSR (light microscopy's 59 nm voxels cannot resolve a 16 nm
+            // sheet) skips the jSR stages, as they all read this one's files, and tetmesh meshes
+            // the T-tubule alone.
+            skipUnlessLabel(stage("jsr_skeleton", "skeleton", {"labels.vdb"}, "jsr_skeleton.vdb", {{"mode", "surface"}, {"label", 2}}),
+                            {"labels.vdb", 2, "jsr"}),
             stage("jsr_pack", "pack", {"jsr_skeleton.vdb"}, "jsr.pqr",
                   {{"mode", "skeleton"}, {"shape", "sheet"}, {"mask", "@labels.vdb"}, {"label", 2}}),
             stage("ttubule_density", "density", {"ttubule.pqr"}, "ttubule_density.vdb", {{"fit-to", "@labels.vdb"}, {"label", 1}}),
@@ -210,7 +220,7 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
             // surfaces 2-3x to meet its quality bound next to them, does a third of the work.
             // With -Y a 5 degree bound leaves slivers against the surfaces (1.7 degrees on the
             // phantom); 10 degrees gives 10.0-164 degrees in 94 k tetrahedra.
-            stage("tetmesh", "tetmesh", {"ttubule.off", "jsr.off"}, "dyad.vtu",
+            stage("tetmesh", "tetmesh", {"ttubule.off", "?jsr.off"}, "dyad.vtu",
                   {{"bound-sphere", 2.0}, {"hole", 1}, {"preserve-surface", true}, {"min-dihedral", 10.0}}),
         };
     } else if (preset == "lm-network") {
