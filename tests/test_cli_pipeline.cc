@@ -1,13 +1,16 @@
 // End-to-end tests of the program: the meshing subcommands chained by hand on the EM
-// phantom, `run` with both presets on both phantoms against their truth, configuration
+// phantom, `run` with both presets on both phantoms against their truth (em-dyad on the LM
+// phantom skips its jSR stages), stages skipped when a label is absent, configuration
 // errors caught before any work, and rerunning one stage from the run folder.
 #include "test_support.h"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 
 namespace {
 
@@ -232,6 +235,108 @@ TEST(CliRun, LmNetworkPresetOnTheEmPhantom)
     EXPECT_GT(j["tetrahedral"]["tetrahedra"].get<int>(), 1000);
 }
 
+TEST(CliRun, EmDyadPresetOnTheLmPhantomSkipsTheJsr)
+{
+    // 59 nm voxels cannot resolve a 16 nm jSR: the em-dyad segmentation of the LM phantom has
+    // no label 2. The jSR stages are skipped, and the T-tubule is measured and meshed alone.
+    ScratchDir dir;
+    ASSERT_EQ(runMyomesh("phantom lm --seed 1 --dims 64,48,24 --quiet --out " + q(dir.file("lm"))).exitCode, 0);
+    const std::string out = dir.file("run"), image = q(dir.file("lm/image.tif"));
+    const CommandResult r = runMyomesh("run --preset em-dyad " + image + " -o " + q(out) + " --json");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    const json j = json::parse(r.out);
+    const std::string reason = "labels.vdb has no voxel of label 2 (jsr)";
+    const std::vector<std::string> jsrStages = {"jsr_skeleton", "jsr_pack", "jsr_density", "jsr_surface", "jsr_improve", "jsr_mdl"};
+    // One line of stderr says which stages were skipped and why.
+    EXPECT_NE(r.err.find("skipped jsr_skeleton, jsr_pack, jsr_density, jsr_surface, jsr_improve, jsr_mdl: " + reason), std::string::npos)
+        << r.err;
+    EXPECT_EQ(r.err.find("] skipped "), r.err.rfind("] skipped ")) << r.err;
+    EXPECT_EQ(j["skipped_stages"].size(), jsrStages.size());
+
+    std::ifstream m(out + "/manifest.json");
+    const json manifest = json::parse(m);
+    ASSERT_EQ(manifest["stages"].size(), 14u);
+    for (const json& s : manifest["stages"]) {
+        const std::string name = s["name"];
+        if (std::find(jsrStages.begin(), jsrStages.end(), name) != jsrStages.end()) {
+            EXPECT_EQ(s.value("skipped", ""), reason) << name;
+            EXPECT_FALSE(s.contains("result")) << name;
+        } else {
+            EXPECT_FALSE(s.contains("skipped")) << name;
+            EXPECT_TRUE(s.contains("result")) << name;
+        }
+    }
+    // tetmesh meshes the T-tubule without the jSR surface that was never made.
+    const json& tetmesh = manifest["stages"][13];
+    EXPECT_EQ(tetmesh["dropped_inputs"], json::array({"jsr.off"}));
+    EXPECT_EQ(tetmesh["command_line"].get<std::string>().find("jsr.off"), std::string::npos);
+    EXPECT_GT(j["tetrahedral"]["tetrahedra"].get<int>(), 1000);
+    EXPECT_TRUE(j["surfaces"].contains("ttubule"));
+    EXPECT_FALSE(j["surfaces"].contains("jsr"));
+    EXPECT_FALSE(j.contains("jsr_thickness_nm"));
+    for (const char* f : {"ttubule.off", "ttubule.mdl", "dyad.vtu", "report.md"}) EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
+    for (const char* f : {"jsr_skeleton.vdb", "jsr.off", "jsr.mdl"}) EXPECT_FALSE(fs::exists(out + "/" + f)) << f;
+
+    // The report says what the segmentation did not find and which numbers that leaves out.
+    std::ifstream reportFile(out + "/report.md");
+    const std::string report((std::istreambuf_iterator<char>(reportFile)), std::istreambuf_iterator<char>());
+    EXPECT_NE(report.find("**The segmentation found no jsr:** `labels.vdb` has no voxel of label 2"), std::string::npos) << report;
+    EXPECT_NE(report.find("Not available: the jSR thickness (section 4.2)"), std::string::npos) << report;
+    EXPECT_NE(report.find("Stage `tetmesh` ran without `jsr.off`"), std::string::npos) << report;
+    EXPECT_NE(report.find("| jsr_skeleton | skeleton | – | – | skipped |"), std::string::npos) << report;
+    EXPECT_EQ(report.find("## jSR thickness"), std::string::npos) << report;
+    EXPECT_NE(report.find("## Tetrahedral mesh"), std::string::npos) << report;
+
+    // A partial run from a skipped stage: the skip is decided again from labels.vdb (which this
+    // run does not rewrite), so tetmesh's missing jsr.off is no missing input.
+    const CommandResult again = runMyomesh("run --preset em-dyad " + image + " -o " + q(out) + " --from jsr_mdl");
+    ASSERT_EQ(again.exitCode, 0) << again.err;
+    EXPECT_NE(again.err.find("[13/14] skipped jsr_mdl: " + reason), std::string::npos) << again.err;
+    std::ifstream m2(out + "/manifest.json");
+    const json rerun = json::parse(m2);
+    EXPECT_EQ(rerun["stages"][3]["skipped"], reason); // jsr_skeleton, not rerun
+    EXPECT_EQ(rerun["stages"][3]["rerun"], false);
+    EXPECT_EQ(rerun["stages"][8]["rerun"], false); // ttubule_improve
+    EXPECT_FALSE(rerun["stages"][13].contains("rerun"));
+    EXPECT_EQ(rerun["stages"][13]["dropped_inputs"], json::array({"jsr.off"}));
+}
+
+TEST(CliRun, SkipUnlessLabelSkipsTheStagesThatReadASkippedOutput)
+{
+    ScratchDir dir;
+    // The EM phantom's labels are 1 to 3 (T-tubule, jSR, SR island): none is 4.
+    auto config = [&](const std::string& name, const std::string& skip) {
+        std::ofstream f(dir.file(name));
+        f << "{\"input\": \"" << emPhantom() << "/labels.vdb\", \"stages\": ["
+          << "{\"name\": \"labels\", \"command\": \"convert\", \"inputs\": [\"$input\"], \"output\": \"labels.vdb\"},"
+          << "{\"name\": \"sheet\", \"command\": \"skeleton\", \"inputs\": [\"labels.vdb\"], \"output\": \"sheet.vdb\", "
+          << "\"options\": {\"label\": 4, \"mode\": \"surface\"}" << skip << "},"
+          << "{\"name\": \"sheet_tif\", \"command\": \"convert\", \"inputs\": [\"sheet.vdb\"], \"output\": \"sheet.tif\"},"
+          << "{\"name\": \"labels_tif\", \"command\": \"convert\", \"inputs\": [\"labels.vdb\"], \"output\": \"labels.tif\"}]}";
+        return dir.file(name);
+    };
+    const CommandResult r = runMyomesh("run " + q(config("skip.json", ", \"skip_unless_label\": {\"file\": \"labels.vdb\", \"label\": 4}")) +
+                                       " -o " + q(dir.file("skip")));
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_NE(r.err.find("[2/4] skipped sheet, sheet_tif: labels.vdb has no voxel of label 4\n"), std::string::npos) << r.err;
+    std::ifstream m(dir.file("skip/manifest.json"));
+    const json manifest = json::parse(m);
+    EXPECT_EQ(manifest["stages"][1]["skipped"], "labels.vdb has no voxel of label 4");
+    EXPECT_EQ(manifest["stages"][2]["skipped"], "labels.vdb has no voxel of label 4");
+    EXPECT_TRUE(manifest["stages"][3].contains("result"));
+    EXPECT_EQ(manifest["configuration"]["stages"][1]["skip_unless_label"]["label"], 4);
+    EXPECT_TRUE(fs::exists(dir.file("skip/labels.tif")));
+    EXPECT_FALSE(fs::exists(dir.file("skip/sheet.tif")));
+    std::ifstream stageResult(dir.file("skip/sheet.json"));
+    EXPECT_EQ(json::parse(stageResult)["skipped"], "labels.vdb has no voxel of label 4");
+
+    // Without skip_unless_label the stage fails as before, with the skeleton's own error.
+    const CommandResult failed = runMyomesh("run " + q(config("fail.json", "")) + " -o " + q(dir.file("fail")) + " --quiet");
+    EXPECT_EQ(failed.exitCode, 1);
+    EXPECT_NE(failed.err.find("stage sheet: "), std::string::npos) << failed.err;
+    EXPECT_NE(failed.err.find("no voxel has label 4"), std::string::npos) << failed.err;
+}
+
 TEST(CliRun, BadConfigurationsNameTheKeyBeforeAnyWork)
 {
     ScratchDir dir;
@@ -262,6 +367,20 @@ TEST(CliRun, BadConfigurationsNameTheKeyBeforeAnyWork)
         {"missing_input.json", "{\"input\": \"/nonexistent/image.mrc\", \"stages\": [{\"command\": \"preprocess\", \"inputs\": [\"$input\"], \"output\": \"p.vdb\"}]}",
          "/nonexistent/image.mrc"},
         {"not_json.json", "{ stages: ", "not valid JSON"},
+        {"skip_not_object.json",
+         "{" + in + "\"stages\": [{\"command\": \"preprocess\", \"inputs\": [\"$input\"], \"output\": \"p.vdb\", \"skip_unless_label\": 2}]}",
+         "stages[0].skip_unless_label: expected an object"},
+        {"skip_label_type.json",
+         "{" + in + "\"stages\": [{\"command\": \"preprocess\", \"inputs\": [\"$input\"], \"output\": \"p.vdb\"}, "
+         "{\"command\": \"segment\", \"inputs\": [\"p.vdb\"], \"output\": \"l.vdb\", \"options\": {\"preset\": \"em-dyad\"}, "
+         "\"skip_unless_label\": {\"file\": \"p.vdb\", \"label\": \"jsr\"}}]}",
+         "stages[1].skip_unless_label.label: expected an integer"},
+        {"skip_unmade_file.json",
+         "{" + in + "\"stages\": [{\"command\": \"preprocess\", \"inputs\": [\"$input\"], \"output\": \"p.vdb\", "
+         "\"skip_unless_label\": {\"file\": \"labels.vdb\", \"label\": 2}}]}",
+         "stages[0].skip_unless_label.file: 'labels.vdb' is made by no earlier stage"},
+        {"optional_input.json", "{" + in + "\"stages\": [{\"command\": \"preprocess\", \"inputs\": [\"?$input\"], \"output\": \"p.vdb\"}]}",
+         "stages[0].inputs[0]: '?$input': only a file an earlier stage makes can be optional"},
     };
     for (const Case& c : cases) {
         const std::string config = write(c.name, c.text);
