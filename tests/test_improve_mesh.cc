@@ -568,6 +568,15 @@ TEST(ImproveMesh, RealTTubule)
     options.subject = "single-TT.off";
     const ImproveReport report = improveMesh(mesh, options);
     expectTargets(input, mesh, report);
+    // No iteration adds an intersection here: the guard checks the end result only, and
+    // that result is exactly the unguarded one.
+    EXPECT_FALSE(report.checkedEachIteration);
+    TriangleMesh unguarded = input;
+    ImproveOptions off = options;
+    off.repairSelfIntersections = false;
+    improveMesh(unguarded, off);
+    EXPECT_EQ(unguarded.vertices, mesh.vertices);
+    EXPECT_EQ(unguarded.triangles, mesh.triangles);
     EXPECT_EQ(measure(mesh).eulerCharacteristic, 2);
     // nm; the input's median edge is 10 nm, its tube radius ~50 nm, its worst spikes are
     // needles of 0.2 degrees (smoothed away: the largest distances).
@@ -607,6 +616,7 @@ TEST(ImproveMesh, NearbySheetsDoNotIntersect)
     EXPECT_EQ(report.selfIntersectionsBefore, 0u);
     EXPECT_EQ(report.selfIntersections, 0u);
     EXPECT_EQ(findSelfIntersections(mesh).size(), 0u);
+    EXPECT_TRUE(report.checkedEachIteration); // the unchecked run ended with intersections
     EXPECT_GT(report.intersectionRepairs + report.intersectionRollbacks, 0u);
     EXPECT_GT(report.verticesReverted + report.intersectionRollbacks, 0u);
     EXPECT_TRUE(report.targetMet);

@@ -12,6 +12,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <future>
 #include <limits>
 #include <string>
 #include <utility>
@@ -172,6 +173,9 @@ public:
     void output(TriangleMesh& mesh, bool withMarkers);
 
 private:
+    /// The iterations and the final flip pass; \p guard: check (and repair) the
+    /// self-intersections after each of them.
+    void iterate(ImproveReport& report, bool guard);
     // Topology passes (sequential: deterministic and cheap compared with smoothing).
     std::size_t flipPass();
     std::size_t collapseNeedles(double shortFactor);
@@ -883,19 +887,51 @@ ImproveReport Improver::run()
     minQuality(&report.minAngleBefore, &report.maxAngleBefore);
     buildRings();
     report.volumeBefore = volume();
+
+    if (o_.refine) report.edgesSplit = refinePass();
+    if (o_.repairSelfIntersections) {
+        buildRings();
+        // The input's count is needed only at the end: it runs beside the iterations, whose
+        // topology passes leave all but one core idle.
+        TriangleMesh input;
+        input.vertices = pos_;
+        input.triangles.assign(faces_.begin(), faces_.end());
+        auto inputCount = std::async(std::launch::async, [&input] { return findSelfIntersections(input).size(); });
+        good_ = mesh_;
+        // Optimistic first: checking after every iteration costs a quarter of the run, and
+        // on most surfaces no iteration adds an intersection. Only when the end result has
+        // more than the input are the iterations redone from the start, each one checked
+        // and repaired (the result is then exactly that of always checking).
+        ImproveReport start = report;
+        iterate(report, false);
+        const std::size_t found = intersectingPairs().size();
+        allowedIntersections_ = intersections_ = inputCount.get();
+        start.selfIntersectionsBefore = report.selfIntersectionsBefore = allowedIntersections_;
+        if (found <= allowedIntersections_) {
+            intersections_ = found;
+        } else {
+            mesh_ = good_;
+            buildRings();
+            report = start;
+            report.checkedEachIteration = true;
+            iterate(report, true);
+        }
+    } else {
+        iterate(report, false);
+    }
+    report.selfIntersections = intersections_;
+    report.volumeAfter = volume();
+    report.targetMet = minQuality(&report.minAngleAfter, &report.maxAngleAfter) >= 1;
+    report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return report;
+}
+
+void Improver::iterate(ImproveReport& report, bool guard)
+{
     const double targetVolume = report.volumeBefore;
     auto syncToMesh = [&] {
         for (VH v : mesh_.vertices()) mesh_.set_point(v, pos_[v.idx()]);
     };
-
-    if (o_.refine) report.edgesSplit = refinePass();
-    const bool guard = o_.repairSelfIntersections;
-    if (guard) {
-        buildRings();
-        allowedIntersections_ = intersections_ = intersectingPairs().size();
-        report.selfIntersectionsBefore = allowedIntersections_;
-        good_ = mesh_;
-    }
     // Undoes the iteration (or final pass) when its intersections cannot be cleared.
     auto guardStep = [&]() {
         if (!guard || repairIntersections(report)) {
@@ -945,11 +981,6 @@ ImproveReport Improver::run()
     if (o_.preserveVolume) restoreVolume(targetVolume);
     syncToMesh();
     guardStep();
-    report.selfIntersections = intersections_;
-    report.volumeAfter = volume();
-    report.targetMet = minQuality(&report.minAngleAfter, &report.maxAngleAfter) >= 1;
-    report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    return report;
 }
 
 void Improver::output(TriangleMesh& mesh, bool withMarkers)

@@ -76,6 +76,9 @@ struct ImproveReport {
     std::size_t intersectionRepairs = 0;  ///< new intersecting pairs cleared by local reverts
     std::size_t verticesReverted = 0;     ///< vertices moved back by those reverts
     std::size_t intersectionRollbacks = 0; ///< whole iterations undone (local reverts failed)
+    /// The iterations were redone, each checked for self-intersections, because the
+    /// unchecked run ended with more than the input had.
+    bool checkedEachIteration = false;
     double seconds = 0;
     bool targetMet = false; ///< every angle within [targetMinAngleDeg, targetMaxAngleDeg], no self-intersections
 };

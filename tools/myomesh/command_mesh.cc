@@ -116,7 +116,11 @@ void runImprove(ImproveArgs a, const CommonFlags& flags)
     checkMeshOutput(a.output);
     const auto start = std::chrono::steady_clock::now();
     TriangleMesh mesh = readMesh(a.input);
-    const MeshQuality before = computeMeshQuality(mesh);
+    // The self-intersections before and after are those the improvement's guard counts
+    // (each a full pass over the triangles: not done twice).
+    MeshQualityOptions noIntersections;
+    noIntersections.selfIntersections = false;
+    MeshQuality before = computeMeshQuality(mesh, noIntersections);
     a.options.subject = a.input;
     a.options.preserveVolume = !a.noVolume;
     if (a.coarsenEdge >= 0.0) {
@@ -134,8 +138,10 @@ void runImprove(ImproveArgs a, const CommonFlags& flags)
         a.options.regionMax = Vec3(a.region[3], a.region[4], a.region[5]);
     }
     const ImproveReport report = improveMesh(mesh, a.options);
+    before.selfIntersections = report.selfIntersectionsBefore;
     writeMesh(a.output, mesh, meshWriteOptions(a.name));
-    const MeshQuality after = computeMeshQuality(mesh);
+    MeshQuality after = computeMeshQuality(mesh, noIntersections);
+    after.selfIntersections = report.selfIntersections;
     nlohmann::json j;
     j["output"] = a.output;
     j["before"] = qualityJson(before);
@@ -151,6 +157,7 @@ void runImprove(ImproveArgs a, const CommonFlags& flags)
     j["intersection_repairs"] = report.intersectionRepairs;
     j["vertices_reverted"] = report.verticesReverted;
     j["intersection_rollbacks"] = report.intersectionRollbacks;
+    j["checked_each_iteration"] = report.checkedEachIteration;
     j["target_met"] = report.targetMet;
     j["volume_change"] = before.volume != 0.0 ? after.volume / before.volume - 1.0 : 0.0;
     j["vertices_per_second"] = report.seconds > 0.0 ? double(before.vertices) * report.iterations / report.seconds : 0.0;
