@@ -345,8 +345,9 @@ std::vector<Seed> detectSeeds(const GridT& image, const DetectSeedsOptions& opti
         });
     }
 
-    // Diffusion: explicit steps between two grids of the same topology.
-    openvdb::Vec3SGrid::Ptr v = v0->deepCopy(), next = v0->deepCopy();
+    // Diffusion: explicit steps between two grids of the same topology (v starts as v0
+    // itself: three vector grids alive, not four, on a cell-wide stack 12 bytes a voxel less).
+    openvdb::Vec3SGrid::Ptr v = v0, next = v0->deepCopy();
     for (int iteration = 0; iteration < options.iterations; ++iteration) {
         const auto outLeaves = mutableLeaves(next->tree());
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, outLeaves.size()), [&](const tbb::blocked_range<std::size_t>& r) {
