@@ -2,6 +2,7 @@
 
 #include "core/atomic_output.h"
 #include "core/error.h"
+#include "core/release_freed_memory.h"
 #include "core/provenance.h"
 #include "core/volume.h"
 #include "segment/segment_common.h"
@@ -374,6 +375,7 @@ std::vector<Seed> detectSeeds(const GridT& image, const DetectSeedsOptions& opti
     weights.reset();
     v0.reset();
     next.reset();
+    releaseFreedMemory(); // the march that follows maps its own memory
 
     // Critical points: sources (maxima of I) and sinks (minima), tested in nm.
     const Vec3d h = voxelSizeNm(image);
