@@ -354,21 +354,41 @@ std::vector<Seed> detectSeeds(const GridT& image, const DetectSeedsOptions& opti
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, outLeaves.size()), [&](const tbb::blocked_range<std::size_t>& r) {
             auto vAcc = v->getConstAccessor();
             auto wAcc = weights->getConstAccessor();
-            for (std::size_t l = r.begin(); l != r.end(); ++l)
+            for (std::size_t l = r.begin(); l != r.end(); ++l) {
+                // The three grids share one topology: neighbours inside the leaf are read from
+                // its buffers, only those across a leaf face through the accessors.
+                const auto* vLeaf = vAcc.probeConstLeaf(outLeaves[l]->origin());
+                const auto* wLeaf = wAcc.probeConstLeaf(outLeaves[l]->origin());
+                if (!vLeaf || !wLeaf) throw Error("(seeds)", "internal: the diffusion grids differ in topology");
+                const Vec3s* vb = vLeaf->buffer().data();
+                const Vec3s* wb = wLeaf->buffer().data();
+                const auto& active = vLeaf->getValueMask();
                 for (auto it = outLeaves[l]->beginValueOn(); it; ++it) {
-                    const Coord c = it.getCoord();
-                    const Vec3s a = vAcc.getValue(c), wPlus = wAcc.getValue(c);
+                    const openvdb::Index n = it.pos();
+                    const Vec3s a = vb[n], wPlus = wb[n];
                     Vec3s sum(0.0f);
                     for (int axis = 0; axis < 3; ++axis) {
-                        Coord p = c, m = c;
-                        p[axis] += 1;
-                        m[axis] -= 1;
+                        const openvdb::Index shift = openvdb::Index(6 - 3 * axis), stride = openvdb::Index(1) << shift;
+                        const openvdb::Index local = (n >> shift) & 7u;
                         Vec3s b;
-                        if (vAcc.probeValue(p, b)) sum += wPlus[axis] * (b - a);
-                        if (vAcc.probeValue(m, b)) sum += wAcc.getValue(m)[axis] * (b - a);
+                        if (local < 7u) {
+                            if (active.isOn(n + stride)) sum += wPlus[axis] * (vb[n + stride] - a);
+                        } else {
+                            Coord p = it.getCoord();
+                            p[axis] += 1;
+                            if (vAcc.probeValue(p, b)) sum += wPlus[axis] * (b - a);
+                        }
+                        if (local > 0u) {
+                            if (active.isOn(n - stride)) sum += wb[n - stride][axis] * (vb[n - stride] - a);
+                        } else {
+                            Coord m = it.getCoord();
+                            m[axis] -= 1;
+                            if (vAcc.probeValue(m, b)) sum += wAcc.getValue(m)[axis] * (b - a);
+                        }
                     }
                     it.setValue(a + sum);
                 }
+            }
         });
         std::swap(v, next);
     }
