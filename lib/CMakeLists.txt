@@ -37,7 +37,8 @@ target_link_libraries(myomesh_preprocess PUBLIC myomesh_core)
 add_library(myomesh_segment STATIC
   segment/seeds.cc
   segment/multi_seeded_fast_marching.cc
-  segment/segment_em_dyad.cc)
+  segment/segment_em_dyad.cc
+  segment/blur_model_fit.cc)
 target_link_libraries(myomesh_segment PUBLIC myomesh_core)
 
 add_library(myomesh_skeleton STATIC

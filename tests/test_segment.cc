@@ -2,6 +2,7 @@
 // multi-seeded fast marching (Eikonal accuracy, anisotropic voxels, competition, merging,
 // determinism, errors), the paper's em-dyad recipe on the EM phantom against its truth, and
 // the real cryo-ET microtubule crop.
+#include "segment/blur_model_fit.h"
 #include "segment/multi_seeded_fast_marching.h"
 #include "segment/seeds.h"
 #include "segment/segment_em_dyad.h"
@@ -658,6 +659,128 @@ TEST_F(EmDyad, SameLabelsForAnyThreadCount)
     EXPECT_EQ(differ, 0u);
     // And the same as the fixture's run (default thread count).
     EXPECT_EQ(one.segmentation.labels->activeVoxelCount(), result_->segmentation.labels->activeVoxelCount());
+}
+
+TEST_F(EmDyad, ThresholdsFittedToTheTomogram)
+{
+    // The fixture's image is the bilateral-filtered tomogram; the thresholds are fitted to the
+    // tomogram itself (blur_model_fit.h). The volumes against the exact ones of truth.json.
+    EmDyadOptions options;
+    options.fitImage = phantom_->image.get();
+    const auto run = [&](int threads) {
+        tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+        return segmentEmDyad(*denoised_, options);
+    };
+    const auto r = run(2);
+    const auto& f = r.blurFit;
+    ASSERT_TRUE(f.fitted);
+    std::map<std::string, double> truth;
+    for (const auto& c : phantom_->truth["classes"]) truth[c["name"]] = c["volume_nm3"];
+    std::map<std::string, double> rule;
+    for (const auto& c : result_->segmentation.classes) rule[c.name] = 100.0 * (c.volumeNm3 / truth[c.name] - 1.0);
+    ASSERT_EQ(r.segmentation.classes.size(), 2u);
+    std::cout << "[ em-dyad  ] fitted: sigma " << f.psfSigmaNm << " nm, levels " << f.background << " / " << f.ttubule
+              << " / " << f.jsr << ", ttubule <= " << r.ttubuleMax << " (rule " << r.ruleTtubuleMax << "), jsr < "
+              << r.jsrMax << " (rule " << r.ruleJsrMax << "), rms " << f.rmsBefore << " -> " << f.rmsAfter << ", "
+              << f.seconds << " s\n";
+    for (const auto& c : r.segmentation.classes) {
+        const double percent = 100.0 * (c.volumeNm3 / truth[c.name] - 1.0);
+        std::cout << "[ em-dyad  ] " << c.name << " " << percent << " % against the truth (rule " << rule[c.name] << " %)\n";
+        EXPECT_NEAR(percent, 0.0, 2.0) << c.name;
+    }
+    // The model's parameters are the phantom's: levels 0.75, 0.15, 0.45; the PSF's sigma 3.5 nm
+    // (measured on labels from a lightly denoised image, whose rough edges look sharper: 3.0).
+    EXPECT_NEAR(f.background, 0.75, 0.02);
+    EXPECT_NEAR(f.ttubule, 0.15, 0.02);
+    EXPECT_NEAR(f.jsr, 0.45, 0.02);
+    EXPECT_NEAR(f.psfSigmaNm, 3.5, 0.7);
+    EXPECT_LT(f.rmsAfter, f.rmsBefore);
+    EXPECT_EQ(r.ruleTtubuleMax, result_->ttubuleMax);
+    EXPECT_EQ(r.ruleJsrMax, result_->jsrMax);
+    // The same labels for any thread count.
+    const auto one = run(1);
+    EXPECT_EQ(one.ttubuleMax, r.ttubuleMax);
+    EXPECT_EQ(one.jsrMax, r.jsrMax);
+    EXPECT_EQ(one.blurFit.psfSigmaNm, f.psfSigmaNm);
+    auto acc = r.segmentation.labels->getConstAccessor();
+    std::uint64_t differ = 0;
+    for (auto it = one.segmentation.labels->cbeginValueOn(); it; ++it) differ += acc.getValue(it.getCoord()) != *it;
+    EXPECT_EQ(differ, 0u);
+    EXPECT_EQ(one.segmentation.labels->activeVoxelCount(), r.segmentation.labels->activeVoxelCount());
+}
+
+// --- thresholds fitted to a blurred-label model -------------------------------------------
+
+// A ball of radius R (voxels) at level 0 in a background of level 1, blurred by a Gaussian of
+// sigma s: the closed form of the convolution at distance r from the centre.
+double blurredBall(double r, double R, double s)
+{
+    const double a = (R - r) / (std::sqrt(2.0) * s), b = (R + r) / (std::sqrt(2.0) * s);
+    const double inside = r < 1e-9 ? std::erf(R / (std::sqrt(2.0) * s)) -
+            std::sqrt(2.0 / M_PI) * (R / s) * std::exp(-0.5 * R * R / (s * s))
+                                   : 0.5 * (std::erf(a) + std::erf(b)) -
+            s / (r * std::sqrt(2.0 * M_PI)) * (std::exp(-a * a) - std::exp(-b * b));
+    return 1.0 - inside;
+}
+
+TEST(BlurModelFit, FindsTheEdgeThroughAMonotoneDistortion)
+{
+    // A dark ball (level 0.2, radius 9 voxels) in a background of 0.8, blurred with sigma 1.2
+    // voxels: the linear image. The segmented image is its cube, a monotone map that moves the
+    // half-way level of the two classes (0.26 there, I = 0.64 in the linear image), as a
+    // contrast enhancement does: the rule's ball is 21 % too big. The fit finds the threshold
+    // whose ball, blurred, is the linear image. The PSF's sigma is measured on the rule's
+    // labels, here 0.6 voxel too wide a ball, hence 11 % high; the threshold's fit does not
+    // need it exact.
+    const double R = 9.0, sigma = 1.2;
+    const Vec3d centre(15.3, 15.1, 14.8);
+    auto linearAt = [&](int i, int j, int k) {
+        return float(0.2 + 0.6 * blurredBall((Vec3d(i, j, k) - centre).length(), R, sigma));
+    };
+    const Vec3d voxel(2.0);
+    auto linear = denseGrid(Coord(31), linearAt, voxel);
+    auto image = denseGrid(Coord(31), [&](int i, int j, int k) { return float(std::pow(linearAt(i, j, k), 3.0)); }, voxel);
+    const double lo = std::pow(0.2, 3.0), hi = std::pow(0.8, 3.0), rule = 0.5 * (lo + hi);
+    auto labels = Int32Grid::create(0);
+    labels->setTransform(image->transformPtr());
+    std::uint64_t truth = 0, ruleVoxels = 0;
+    for (auto it = image->cbeginValueOn(); it; ++it) {
+        labels->tree().setValueOn(it.getCoord(), *it <= rule ? 1 : 3);
+        ruleVoxels += *it <= rule;
+        truth += (it.getCoord().asVec3d() - centre).length() < R;
+    }
+    BlurModelFitInput in;
+    in.ttubuleMax = rule;
+    in.ttubuleLo = lo;
+    in.ttubuleHi = hi;
+    in.jsrMin = in.jsrMax = in.jsrLo = in.jsrHi = 1.0; // no jSR
+    const BlurModelFitResult f = fitThresholdsToBlurModel(*image, *linear, *labels, in);
+    ASSERT_TRUE(f.fitted);
+    std::uint64_t fitted = 0;
+    for (auto it = image->cbeginValueOn(); it; ++it) fitted += *it <= f.ttubuleMax;
+    std::cout << "[ blur fit ] ball " << truth << " voxels; rule " << ruleVoxels << ", fitted " << fitted
+              << "; threshold " << f.ttubuleMax << " (I = " << std::cbrt(f.ttubuleMax) << "), sigma " << f.psfSigmaNm
+              << " nm, levels " << f.ttubule << " / " << f.background << ", rms " << f.rmsBefore << " -> " << f.rmsAfter << "\n";
+    EXPECT_GT(double(ruleVoxels), 1.15 * double(truth));
+    EXPECT_NEAR(double(fitted) / double(truth), 1.0, 0.01);
+    EXPECT_NEAR(f.psfSigmaNm, sigma * voxel.x(), 0.15 * sigma * voxel.x());
+    EXPECT_NEAR(f.ttubule, 0.2, 0.01);
+    EXPECT_NEAR(f.background, 0.8, 0.01);
+    EXPECT_LT(f.rmsAfter, 0.5 * f.rmsBefore);
+    // A given sigma is used as it is; the jSR threshold, with no jSR, stays.
+    BlurModelFitOptions given;
+    given.psfSigmaNm = 2.0;
+    const BlurModelFitResult g = fitThresholdsToBlurModel(*image, *linear, *labels, in, given);
+    EXPECT_EQ(g.psfSigmaNm, 2.0);
+    EXPECT_EQ(g.jsrMax, 1.0);
+    // Nothing to fit without a T-tubule voxel.
+    auto none = Int32Grid::create(0);
+    none->setTransform(image->transformPtr());
+    none->tree().setValueOn(Coord(1), 3);
+    EXPECT_FALSE(fitThresholdsToBlurModel(*image, *linear, *none, in).fitted);
+    // The linear image must be on the same voxels.
+    auto other = denseGrid(Coord(31), linearAt, Vec3d(3.0));
+    expectError([&] { fitThresholdsToBlurModel(*image, *other, *labels, in); }, "--fit-image", "voxel grid");
 }
 
 // --- real data: a microtubule in a cryo-electron tomogram ------------------------------------

@@ -48,6 +48,7 @@ EmDyadResult segmentEmDyad(const GridT& image, const EmDyadOptions& options)
             throw Error(options.marching.seedsSubject,
                         "unknown class '" + s.className + "' (classes: ttubule, jsr, background)");
     if (!(options.jsrDistanceNm >= 0.0)) throw Error("--jsr-distance", "must be >= 0");
+    if (options.fitImage) checkFitImage(image, *options.fitImage);
 
     const bool anyAutomatic = std::isnan(options.ttubuleSeedMax) || std::isnan(options.ttubuleMax) ||
         std::isnan(options.jsrMin) || std::isnan(options.jsrMax);
@@ -97,11 +98,35 @@ EmDyadResult segmentEmDyad(const GridT& image, const EmDyadOptions& options)
     result.jsrMax = pick(options.jsrMax, anyAutomatic ? 0.5 * (result.srLevel + m[2]) : 0.0);
 
     // Pass 3: the three classes together.
-    const std::vector<SegmentClass> threeClasses = {
-        {"ttubule", 1, -std::numeric_limits<double>::infinity(), result.ttubuleMax},
-        {"jsr", 2, result.jsrMin, result.jsrMax},
-        {"background", 3, result.jsrMax, std::numeric_limits<double>::infinity()}};
-    result.segmentation = multiSeededFastMarching(image, result.seeds, threeClasses, options.marching);
+    auto threeClasses = [&] {
+        return std::vector<SegmentClass>{{"ttubule", 1, -std::numeric_limits<double>::infinity(), result.ttubuleMax},
+                                         {"jsr", 2, result.jsrMin, result.jsrMax},
+                                         {"background", 3, result.jsrMax, std::numeric_limits<double>::infinity()}};
+    };
+    const auto speed = fastMarchingSpeed(image, options.marching.alpha);
+    result.segmentation = multiSeededFastMarching(image, result.seeds, threeClasses(), options.marching, speed.get());
+    result.ruleTtubuleMax = result.ttubuleMax;
+    result.ruleJsrMax = result.jsrMax;
+
+    // Pass 4: the thresholds where the linear image's edges are (blur_model_fit.h), the march again.
+    if (options.fitImage) {
+        BlurModelFitInput fit;
+        fit.ttubuleMax = result.ttubuleMax;
+        fit.jsrMin = result.jsrMin;
+        fit.jsrMax = result.jsrMax;
+        // Each automatic threshold between the levels of its two classes; a given one stays.
+        const bool autoTt = std::isnan(options.ttubuleMax), autoJsr = std::isnan(options.jsrMax);
+        fit.ttubuleLo = autoTt ? m[0] : result.ttubuleMax;
+        fit.ttubuleHi = autoTt ? m[2] : result.ttubuleMax;
+        fit.jsrLo = autoJsr ? result.srLevel : result.jsrMax;
+        fit.jsrHi = autoJsr ? m[2] : result.jsrMax;
+        result.blurFit = fitThresholdsToBlurModel(image, *options.fitImage, *result.segmentation.labels, fit, options.blurFit);
+        if (result.blurFit.fitted) {
+            result.ttubuleMax = result.blurFit.ttubuleMax;
+            result.jsrMax = result.blurFit.jsrMax;
+            result.segmentation = multiSeededFastMarching(image, result.seeds, threeClasses(), options.marching, speed.get());
+        }
+    }
 
     // Drop the background class: its voxels and its boundary voxels become inactive (0).
     auto& labels = *result.segmentation.labels;

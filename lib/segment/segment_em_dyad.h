@@ -5,6 +5,7 @@
 ///   (`segment --auto-seeds`);
 /// - segmentEmDyad: the paper's two-pass recipe for a T-tubule and its jSR in an electron
 ///   tomogram (section 2.3, Fig. 1; `segment --preset em-dyad`).
+#include "segment/blur_model_fit.h"
 #include "segment/multi_seeded_fast_marching.h"
 #include "segment/seeds.h"
 
@@ -64,6 +65,12 @@ struct EmDyadOptions {
     /// ones and never reclassified (the paper's fix for an SR island: a seed of its own).
     /// In the first pass jSR seeds compete as background.
     std::vector<Seed> extraSeeds;
+    /// The linear image: the same voxels before pre-processing (the tomogram as read). When
+    /// given, the automatic T-tubule and jSR thresholds (ttubuleMax, jsrMax) are fitted to it
+    /// after pass 3 (fitThresholdsToBlurModel: the thresholds whose labels, blurred by the
+    /// fitted PSF, best match it) and pass 3 is marched again with them. Not owned.
+    const openvdb::FloatGrid* fitImage = nullptr;
+    BlurModelFitOptions blurFit;
 };
 
 struct EmDyadResult {
@@ -76,6 +83,9 @@ struct EmDyadResult {
     OtsuThresholds otsu;                 ///< the 3-level Otsu of the image (when any threshold is automatic)
     double ttubuleSeedMax = 0.0, ttubuleMax = 0.0, jsrMin = 0.0, jsrMax = 0.0; ///< thresholds used
     double srLevel = 0.0;                ///< the SR level s (automatic thresholds only)
+    /// The thresholds of the rule above, before the fit (equal to ttubuleMax, jsrMax without one).
+    double ruleTtubuleMax = 0.0, ruleJsrMax = 0.0;
+    BlurModelFitResult blurFit;          ///< the fit (fitted = false without options.fitImage)
     std::uint64_t firstPassTtubuleVoxels = 0;
     std::size_t automaticSeeds = 0;
     double seconds = 0.0;                ///< wall time of the whole recipe
@@ -90,7 +100,9 @@ struct EmDyadResult {
 /// 3. march the three classes together (labels 1, 2 and 3; T-tubule over I <= ttubuleMax,
 ///    jSR over [jsrMin, jsrMax], background over I >= jsrMax, so that it does not take the
 ///    blurred edges of the darker classes, the fronts compete where the ranges overlap) and
-///    drop the background class from the labels.
+///    drop the background class from the labels;
+/// 4. with options.fitImage: fit ttubuleMax and jsrMax (those that are automatic) to the
+///    linear image's blurred-label model and march pass 3 again with them.
 /// The voxel size comes from the image's transform. The image may be pre-processed or not;
 /// on a noisy tomogram denoise first (bilateral filter).
 template <typename GridT>
