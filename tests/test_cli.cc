@@ -178,6 +178,26 @@ TEST(Cli, PreprocessThenSegmentTheEmPhantom)
         EXPECT_NEAR(c["volume_nm3"].get<double>(), trueVolume[name], 0.15 * trueVolume[name]) << name;
     }
     EXPECT_TRUE(fileExists(dir.file("labels.vdb")));
+    // The thresholds fitted to the tomogram: both volumes within 2 % (docs/segmentation.md).
+    r = runMyomesh("segment '" + dir.file("b.vdb") + "' --preset em-dyad --fit-image '" + dir.file("em/image.mrc") + "' -o '" +
+                   dir.file("fitted.vdb") + "' --json --quiet");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    auto fitted = nlohmann::json::parse(r.out);
+    ASSERT_TRUE(fitted.contains("blur_fit")) << r.out;
+    EXPECT_TRUE(fitted["blur_fit"]["fitted"].get<bool>());
+    EXPECT_NEAR(fitted["blur_fit"]["psf_sigma_nm"].get<double>(), 3.5, 0.7);
+    EXPECT_EQ(fitted["blur_fit"]["rule_thresholds"]["jsr_max"], seg["thresholds"]["jsr_max"]);
+    for (const auto& c : fitted["classes"]) {
+        const std::string name = c["name"];
+        EXPECT_NEAR(c["volume_nm3"].get<double>(), trueVolume[name], 0.02 * trueVolume[name]) << name;
+    }
+    // A fit image on other voxels is an error, and nothing is written.
+    ASSERT_EQ(runMyomesh("convert '" + dir.file("em/image.mrc") + "' '" + dir.file("coarse.mrc") + "' --voxel-size 7 --quiet").exitCode, 0);
+    r = runMyomesh("segment '" + dir.file("b.vdb") + "' --preset em-dyad --fit-image '" + dir.file("coarse.mrc") + "' -o '" +
+                   dir.file("y.vdb") + "'");
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.err.find("--fit-image"), std::string::npos) << r.err;
+    EXPECT_FALSE(fileExists(dir.file("y.vdb")));
     EXPECT_EQ(runMyomesh("segment '" + dir.file("b.vdb") + "' -o '" + dir.file("x.vdb") + "'").exitCode, 1);
     EXPECT_FALSE(fileExists(dir.file("x.vdb")));
     EXPECT_EQ(runMyomesh("diffuse '" + dir.file("b.vdb") + "' -o '" + dir.file("d.vdb") + "' --iterations 0").exitCode, 1);

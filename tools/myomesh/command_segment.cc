@@ -10,6 +10,7 @@
 #include "segment/segment_em_dyad.h"
 
 #include <iostream>
+#include <limits>
 #include <map>
 #include <memory>
 
@@ -18,7 +19,8 @@ namespace myomesh::cli {
 namespace {
 
 struct SegmentArgs {
-    std::string input, output, seedsPath, arrivalPath, preset, update = "eikonal", contact;
+    std::string input, output, seedsPath, arrivalPath, preset, update = "eikonal", contact, fitImage;
+    double psfSigma = std::numeric_limits<double>::quiet_NaN();
     VolumeInputFlags in;
     bool autoSeeds = false;
     std::vector<std::string> classes = {"background", "object"};
@@ -96,10 +98,26 @@ void runSegment(const SegmentArgs& args, const CommonFlags& flags)
         o.marching = marching;
         o.marching.contact = args.contact == "boundary" ? ContactVoxels::Boundary : ContactVoxels::Class;
         if (!args.seedsPath.empty()) o.extraSeeds = readSeeds(args.seedsPath, &image->transform());
+        openvdb::FloatGrid::Ptr linear;
+        if (!args.fitImage.empty()) {
+            SegmentArgs fitArgs = args;
+            fitArgs.input = args.fitImage;
+            linear = readImage(fitArgs);
+            o.fitImage = linear.get();
+        }
+        o.blurFit.psfSigmaNm = args.psfSigma;
         EmDyadResult r = segmentEmDyad(*image, o);
         result = std::move(r.segmentation);
         extra["thresholds"] = {{"ttubule_seed_max", r.ttubuleSeedMax}, {"ttubule_max", r.ttubuleMax},
                                {"jsr_min", r.jsrMin}, {"jsr_max", r.jsrMax}, {"sr_level", r.srLevel}};
+        if (!args.fitImage.empty()) {
+            const BlurModelFitResult& f = r.blurFit;
+            extra["blur_fit"] = {{"fitted", f.fitted}, {"psf_sigma_nm", f.psfSigmaNm},
+                                 {"levels", {{"background", f.background}, {"ttubule", f.ttubule}, {"jsr", f.jsr}}},
+                                 {"rule_thresholds", {{"ttubule_max", r.ruleTtubuleMax}, {"jsr_max", r.ruleJsrMax}}},
+                                 {"rms_before", f.rmsBefore}, {"rms_after", f.rmsAfter},
+                                 {"fit_voxels", f.fitVoxels}, {"seconds", f.seconds}};
+        }
         extra["automatic_seeds"] = r.automaticSeeds;
         extra["seeds"] = seedsPerClass(r.seeds);
     } else if (args.autoSeeds) {
@@ -147,6 +165,14 @@ void runSegment(const SegmentArgs& args, const CommonFlags& flags)
         printJson(j);
     } else if (!isQuiet()) {
         std::cerr << "wrote " << args.output << "\n";
+        if (extra.contains("blur_fit") && extra["blur_fit"]["fitted"].get<bool>()) {
+            const auto& f = extra["blur_fit"];
+            const auto& t = extra["thresholds"];
+            std::cerr << "  thresholds fitted to " << args.fitImage << ": ttubule <= " << t["ttubule_max"].get<double>()
+                      << " (rule " << f["rule_thresholds"]["ttubule_max"].get<double>() << "), jsr < "
+                      << t["jsr_max"].get<double>() << " (rule " << f["rule_thresholds"]["jsr_max"].get<double>()
+                      << "); PSF sigma " << f["psf_sigma_nm"].get<double>() << " nm\n";
+        }
         for (const auto& c : result.classes)
             std::cerr << "  " << c.name << " (label " << c.label << "): " << c.voxels << " voxels, " << c.volumeNm3 << " nm^3\n";
     }
@@ -192,6 +218,10 @@ std::vector<Command> addSegmentCommands(CLI::App& app, CommonFlags& flags)
             ->check(CLI::IsMember({"eikonal", "node-weighted"}))->capture_default_str();
         sub->add_option("--range", a->ranges, "Intensity range a class may grow into, NAME:LO:HI (with --seeds)");
         sub->add_option("--arrival", a->arrivalPath, "Also write the arrival-time grid here");
+        sub->add_option("--fit-image", a->fitImage,
+                        "With --preset em-dyad: the image before pre-processing; the T-tubule and jSR thresholds "
+                        "are fitted to its blurred-label model");
+        sub->add_option("--psf-sigma", a->psfSigma, "With --fit-image: the PSF's Gaussian sigma in nm (default: fitted)");
         addCommonFlags(*sub, flags);
         commands.push_back({sub, [a, &flags] { runSegment(*a, flags); }});
     }
