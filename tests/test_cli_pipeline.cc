@@ -159,11 +159,13 @@ TEST(CliRun, EmDyadPresetOnThePhantom)
     const json j = parse(r);
     ASSERT_TRUE(j.contains("against_truth")) << r.out;
     const json& tt = j["against_truth"]["ttubule"];
-    // Section 4.1: voxel, surface and tetrahedral volumes. The target is 2 %; the
-    // T-tubule is +4.5 % and the jSR -6.5 % (docs/segmentation.md says where it comes from).
-    EXPECT_NEAR(tt["voxel_vs_truth_percent"].get<double>(), 0.0, 5.0);
-    EXPECT_NEAR(tt["mesh_vs_truth_percent"].get<double>(), 0.0, 5.0);
-    EXPECT_NEAR(j["against_truth"]["jsr"]["voxel_vs_truth_percent"].get<double>(), 0.0, 7.5);
+    // Section 4.1: voxel, surface and tetrahedral volumes within 2 % of the truth: the T-tubule
+    // is +0.2 % and the jSR +0.8 % with the thresholds fitted to the tomogram (+4.5 % and -6.5 %
+    // with the rule's thresholds alone; docs/segmentation.md).
+    EXPECT_NEAR(tt["voxel_vs_truth_percent"].get<double>(), 0.0, 2.0);
+    EXPECT_NEAR(tt["mesh_vs_truth_percent"].get<double>(), 0.0, 2.0);
+    EXPECT_NEAR(j["against_truth"]["jsr"]["voxel_vs_truth_percent"].get<double>(), 0.0, 2.0);
+    EXPECT_NEAR(j["against_truth"]["jsr"]["mesh_vs_truth_percent"].get<double>(), 0.0, 2.0);
     // Section 4.2: the volume-based thickness within 2 nm of the phantom's 16 nm.
     EXPECT_NEAR(j["jsr_thickness_nm"]["mesh_2V_over_A_nm"].get<double>(), 16.0, 2.0);
     EXPECT_NEAR(j["jsr_thickness_nm"]["skeleton_2x_local_radius_nm"].get<double>(), 16.0, 2.0);

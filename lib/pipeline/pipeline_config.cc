@@ -149,6 +149,8 @@ PipelineConfig parsePipelineConfig(const json& config, const std::string& subjec
                 throw Error(where + ".inputs", "'" + f + "' is made by no earlier stage (use \"$input\" for the pipeline's input)");
         for (const std::string& f : stage.inputs)
             if (f == "$input" && p.input.empty()) throw Error(subject + ": input", "missing: the stages read \"$input\"");
+        for (const auto& [key, value] : stage.options.items())
+            if (value == "$input" && p.input.empty()) throw Error(subject + ": input", "missing: the stages read \"$input\"");
         if (!stage.output.empty()) produced.insert(stage.output);
         p.stages.push_back(std::move(stage));
     }
@@ -191,7 +193,9 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
     if (preset == "em-dyad") {
         p.stages = {
             stage("preprocess", "preprocess", {"$input"}, "preprocessed.vdb"),
-            stage("segment", "segment", {"preprocessed.vdb"}, "labels.vdb", {{"preset", "em-dyad"}}),
+            // The thresholds are fitted to the input as read: the pre-processed image's edges are
+            // not where the tomogram's are (docs/segmentation.md).
+            stage("segment", "segment", {"preprocessed.vdb"}, "labels.vdb", {{"preset", "em-dyad"}, {"fit-image", "$input"}}),
             stage("ttubule_pack", "pack", {"labels.vdb"}, "ttubule.pqr", {{"mode", "boundary"}, {"label", 1}, {"depth", 2}, {"radius", 1}}),
             // A segmentation without a jSR (light microscopy's 59 nm voxels cannot resolve a 16 nm
             // sheet) skips the jSR stages, as they all read this one's files, and tetmesh meshes
@@ -305,7 +309,8 @@ std::vector<std::string> stageArguments(const StageSpec& stage, const PipelineCo
         if (stage.command != "convert") args.push_back("-o"); // convert IN OUT
         args.push_back(runDir + "/" + stage.output);
     }
-    const bool readsInput = std::find(stage.inputs.begin(), stage.inputs.end(), "$input") != stage.inputs.end();
+    bool readsInput = std::find(stage.inputs.begin(), stage.inputs.end(), "$input") != stage.inputs.end();
+    for (const auto& [key, value] : stage.options.items()) readsInput = readsInput || value == "$input";
     if (readsInput && !config.inputVoxelSizeNm.empty() && !stage.options.contains("voxel-size")) {
         args.push_back("--voxel-size");
         args.push_back(optionValue(json(config.inputVoxelSizeNm), "input_voxel_size_nm"));
@@ -317,6 +322,7 @@ std::vector<std::string> stageArguments(const StageSpec& stage, const PipelineCo
         }
         std::string v = optionValue(value, key);
         if (v.size() > 1 && v[0] == '@') v = runDir + "/" + v.substr(1);
+        else if (v == "$input") v = config.input; // an option naming the pipeline's input
         args.push_back("--" + key);
         args.push_back(v);
     }
