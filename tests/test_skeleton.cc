@@ -19,6 +19,7 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -26,6 +27,8 @@
 #include <functional>
 #include <random>
 #include <set>
+#include <string>
+#include <tuple>
 
 namespace {
 
@@ -505,6 +508,74 @@ TEST(SkeletonGraph, CyclesJunctionsAndTypes)
         EXPECT_EQ(tipJunction, 1);
         EXPECT_EQ(junctionLoop, 1);
     }
+}
+
+TEST(SkeletonGraph, LengthsOfDigitalTubesOfKnownLength)
+{
+    // Tubes 1.6-2.6 voxels in radius around curves of known length: two tori, a helix and
+    // five oblique straight tubes. The thinned path steps and wobbles by up to a voxel about
+    // the axis; the branch length must not count that. Douglas-Peucker within 0.75 voxel on
+    // the voxel centres (the estimator before the l1 trend filter) gave +4.6 % on average
+    // here and up to +12.3 % (the torus of radius 25); the raw voxel path +5 to +20 %.
+    struct Case {
+        std::string name;
+        openvdb::BoolGrid::Ptr mask;
+        std::function<double(const SkeletonBranch&)> truth; // true length between the branch's ends
+    };
+    std::vector<Case> cases;
+    for (const auto& [R, c] : std::vector<std::pair<double, Vec3d>>{{10.0, Vec3d(15.37, 15.52, 6.81)}, {25.0, Vec3d(30.2, 30.7, 6.4)}}) {
+        auto mask = makeMask(Coord(int(2 * c.x()), int(2 * c.y()), 14), [R = R, c = c](double x, double y, double z) {
+            return torusDistance(x - c.x(), y - c.y(), z - c.z(), R) <= 2.1;
+        });
+        cases.push_back({"torus R " + std::to_string(int(R)), mask, [R = R](const SkeletonBranch&) { return 2 * M_PI * R; }});
+    }
+    {
+        // Helix of radius 8 and pitch 20, two turns, as a polyline of 720 pieces.
+        std::vector<Vec3d> h;
+        for (int i = 0; i <= 720; ++i) {
+            const double t = 4 * M_PI * i / 720;
+            h.push_back(Vec3d(20.3 + 8 * std::cos(t), 20.6 + 8 * std::sin(t), 6.2 + 20 * t / (2 * M_PI)));
+        }
+        auto mask = makeMask(Coord(42, 42, 60), [h](double x, double y, double z) {
+            double d = 1e9;
+            for (std::size_t i = 1; i < h.size(); ++i) d = std::min(d, segmentDistance(Vec3d(x, y, z), h[i - 1], h[i]));
+            return d <= 1.6;
+        });
+        auto arcOf = [h](const Vec3d& p) { // arc length at the point of the helix nearest p
+            double best = 1e9, at = 0.0, walked = 0.0;
+            for (std::size_t i = 1; i < h.size(); ++i) {
+                const Vec3d ab = h[i] - h[i - 1];
+                const double t = std::clamp((p - h[i - 1]).dot(ab) / ab.lengthSqr(), 0.0, 1.0);
+                const double d = (p - h[i - 1] - t * ab).length();
+                if (d < best) best = d, at = walked + t * ab.length();
+                walked += ab.length();
+            }
+            return at;
+        };
+        cases.push_back({"helix", mask, [arcOf](const SkeletonBranch& b) { return std::abs(arcOf(b.pointsNm.back()) - arcOf(b.pointsNm.front())); }});
+    }
+    const std::vector<std::tuple<Vec3d, Vec3d, double>> lines = {
+        {Vec3d(6.3, 6.1, 5.7), Vec3d(52.4, 25.2, 18.9), 2.1}, {Vec3d(5.6, 30.2, 6.4), Vec3d(50.1, 8.3, 24.8), 2.1},
+        {Vec3d(6.2, 6.7, 22.3), Vec3d(53.8, 14.4, 8.1), 2.6}, {Vec3d(6.4, 6.2, 6.9), Vec3d(40.7, 30.6, 26.3), 1.6},
+        {Vec3d(5.8, 10.4, 10.2), Vec3d(54.7, 14.5, 13.1), 2.1}};
+    for (const auto& [a, b, r] : lines) {
+        auto mask = makeMask(Coord(60, 38, 32), [a = a, b = b, r = r](double x, double y, double z) { return segmentDistance(Vec3d(x, y, z), a, b) <= r; });
+        const Vec3d u = (b - a).unit();
+        // The tips lie within a voxel of the tube's ends: the truth is their distance along the axis.
+        cases.push_back({"line r " + std::to_string(r), mask, [u](const SkeletonBranch& br) { return std::abs((br.pointsNm.back() - br.pointsNm.front()).dot(u)); }});
+    }
+    double sumError = 0.0;
+    for (const Case& c : cases) {
+        const SkeletonGraph g = buildSkeletonGraph(*skeletonize(*c.mask), {});
+        ASSERT_EQ(g.branches.size(), 1u) << c.name;
+        const SkeletonBranch& b = g.branches[0];
+        const double truth = c.truth(b), error = b.lengthNm / truth - 1.0;
+        std::printf("[ skeleton ] %-12s true %7.3f: branch %7.3f (%+.2f%%), raw voxel path %7.3f (%+.2f%%)\n", c.name.c_str(), truth,
+                    b.lengthNm, 100 * error, b.voxelPathLengthNm, 100 * (b.voxelPathLengthNm / truth - 1.0));
+        EXPECT_NEAR(error, 0.0, 0.02) << c.name;
+        sumError += error;
+    }
+    EXPECT_NEAR(sumError / double(cases.size()), 0.0, 0.01);
 }
 
 // ---------------------------------------------------------------- phantoms

@@ -45,37 +45,81 @@ std::vector<Vec3d> smoothAlongPath(const std::vector<Vec3d>& p, double sigma)
     return out;
 }
 
-/// Douglas-Peucker: keeps the points of \p p needed to stay within \p tolerance of it.
-std::vector<Vec3d> simplifyPolyline(const std::vector<Vec3d>& p, double tolerance)
+/// The l1 trend filter of a digital curve (Kim, Koh, Boyd and Gorinevsky 2009, with the
+/// vector norm of each second difference, so it does not depend on the axes): the points x
+/// minimising 1/2 sum |x_i - p_i|^2 + lambda sum |x_(i-1) - 2 x_i + x_(i+1)|, ends pinned.
+/// The penalty is the total turning of the curve, so the fit is piecewise straight with few
+/// kinks: the staircase and the one-voxel wobble of a thinned path go (their turning is large
+/// and local), a bend stays (its turning is paid once, wherever it is), and a smooth arc is
+/// not pulled inwards (its total turning does not change as it shrinks). Solved by
+/// iteratively reweighted least squares: each step is a pentadiagonal symmetric positive
+/// definite system, solved by banded Cholesky for the three coordinates together.
+std::vector<Vec3d> fitTrendL1(const std::vector<Vec3d>& p, double lambda)
 {
-    if (p.size() < 3 || !(tolerance > 0.0)) return p;
-    std::vector<char> keep(p.size(), 0);
-    keep.front() = keep.back() = 1;
-    std::vector<std::pair<std::size_t, std::size_t>> stack{{0, p.size() - 1}};
-    while (!stack.empty()) {
-        const auto [a, b] = stack.back();
-        stack.pop_back();
-        if (b <= a + 1) continue;
-        const Vec3d ab = p[b] - p[a];
-        const double lengthSq = ab.lengthSqr();
-        double worst = -1.0;
-        std::size_t at = a;
-        for (std::size_t i = a + 1; i < b; ++i) {
-            const Vec3d ap = p[i] - p[a];
-            // Distance to the chord (to p[a] when the chord is degenerate, as in a closed loop).
-            const double d = lengthSq > 0.0 ? (ap - ab * (ap.dot(ab) / lengthSq)).length() : ap.length();
-            if (d > worst) worst = d, at = i;
+    const int n = int(p.size());
+    if (n < 3 || !(lambda > 0.0)) return p;
+    const int m = n - 2; // unknowns: the interior points x_1 .. x_(n-2)
+    constexpr double kEps = 0.05;          // |second difference| floor, in the units of p
+    constexpr double kConverged = 1e-7;    // largest change of a point between two steps
+    constexpr int kMaxSteps = 200;
+    std::vector<Vec3d> x(p);
+    std::vector<double> weight(n, lambda); // per second difference, centred at 1 .. n-2
+    std::vector<double> d0(m), d1(m), d2(m); // the band of A = I + D^T W D: (i,i), (i,i+1), (i,i+2)
+    std::vector<double> l0(m), l1(m), l2(m);  // L of A = L L^T: diagonal and two sub-diagonals
+    std::vector<Vec3d> rhs(m), y(m);
+    for (int step = 0; step < kMaxSteps; ++step) {
+        std::fill(d0.begin(), d0.end(), 1.0);
+        std::fill(d1.begin(), d1.end(), 0.0);
+        std::fill(d2.begin(), d2.end(), 0.0);
+        for (int i = 0; i < m; ++i) rhs[i] = p[i + 1];
+        static const double c[3] = {1.0, -2.0, 1.0};
+        for (int j = 1; j <= n - 2; ++j) {
+            const double w = weight[j];
+            for (int a = 0; a < 3; ++a) {
+                const int ia = j - 1 + a; // point index
+                if (ia == 0 || ia == n - 1) continue;
+                for (int b = 0; b < 3; ++b) {
+                    const int ib = j - 1 + b;
+                    if (ib == 0 || ib == n - 1) {
+                        rhs[ia - 1] -= w * c[a] * c[b] * p[ib];
+                    } else if (ib == ia) {
+                        d0[ia - 1] += w * c[a] * c[b];
+                    } else if (ib == ia + 1) {
+                        d1[ia - 1] += w * c[a] * c[b];
+                    } else if (ib == ia + 2) {
+                        d2[ia - 1] += w * c[a] * c[b];
+                    }
+                }
+            }
         }
-        if (worst > tolerance) {
-            keep[at] = 1;
-            stack.push_back({a, at});
-            stack.push_back({at, b});
+        // Banded Cholesky, then the two triangular solves.
+        std::fill(l1.begin(), l1.end(), 0.0);
+        std::fill(l2.begin(), l2.end(), 0.0);
+        for (int i = 0; i < m; ++i) {
+            if (i >= 2) l2[i] = d2[i - 2] / l0[i - 2];
+            if (i >= 1) l1[i] = (d1[i - 1] - (i >= 2 ? l2[i] * l1[i - 1] : 0.0)) / l0[i - 1];
+            l0[i] = std::sqrt(d0[i] - l1[i] * l1[i] - l2[i] * l2[i]);
         }
+        for (int i = 0; i < m; ++i) {
+            Vec3d s = rhs[i];
+            if (i >= 1) s -= l1[i] * y[i - 1];
+            if (i >= 2) s -= l2[i] * y[i - 2];
+            y[i] = s / l0[i];
+        }
+        double change = 0.0;
+        for (int i = m - 1; i >= 0; --i) {
+            Vec3d s = y[i];
+            if (i + 1 < m) s -= l1[i + 1] * x[i + 2];
+            if (i + 2 < m) s -= l2[i + 2] * x[i + 3];
+            const Vec3d xi = s / l0[i];
+            change = std::max(change, (xi - x[i + 1]).length());
+            x[i + 1] = xi;
+        }
+        for (int j = 1; j <= n - 2; ++j)
+            weight[j] = lambda / std::max(kEps, (x[j - 1] - 2.0 * x[j] + x[j + 1]).length());
+        if (step > 0 && change < kConverged) break;
     }
-    std::vector<Vec3d> out;
-    for (std::size_t i = 0; i < p.size(); ++i)
-        if (keep[i]) out.push_back(p[i]);
-    return out;
+    return x;
 }
 
 struct Tracer {
@@ -229,7 +273,7 @@ struct Tracer {
     }
 };
 
-void measureBranch(SkeletonBranch& b, const SkeletonGraph& g, const openvdb::BoolGrid& grid, double sigma, double tolerance)
+void measureBranch(SkeletonBranch& b, const SkeletonGraph& g, const openvdb::BoolGrid& grid, double sigma, double lambda)
 {
     b.pointsNm.clear();
     b.pointsNm.push_back(g.nodes[b.node0].positionNm);
@@ -237,7 +281,12 @@ void measureBranch(SkeletonBranch& b, const SkeletonGraph& g, const openvdb::Boo
     b.pointsNm.push_back(g.nodes[b.node1].positionNm);
     b.smoothedNm = smoothAlongPath(b.pointsNm, sigma);
     b.voxelPathLengthNm = polylineLength(b.pointsNm);
-    b.lengthNm = polylineLength(simplifyPolyline(b.pointsNm, tolerance));
+    // The fit is done in index space, where the digitisation is the same along every axis.
+    std::vector<Vec3d> index(b.pointsNm.size());
+    for (std::size_t i = 0; i < index.size(); ++i) index[i] = grid.transform().worldToIndex(b.pointsNm[i]);
+    std::vector<Vec3d> fitted = fitTrendL1(index, lambda);
+    for (Vec3d& q : fitted) q = grid.transform().indexToWorld(q);
+    b.lengthNm = polylineLength(fitted);
     b.euclideanLengthNm = b.type == BranchType::Cycle ? 0.0 : (b.pointsNm.back() - b.pointsNm.front()).length();
     double weighted = 0.0;
     for (std::size_t i = 1; i < b.smoothedNm.size(); ++i) {
@@ -406,8 +455,7 @@ SkeletonGraph buildSkeletonGraph(const openvdb::BoolGrid& skeleton, const Skelet
 
     SkeletonGraph g;
     g.voxels = n;
-    const Vec3d h = skeleton.voxelSize();
-    double tolerance = options.lengthToleranceVoxels * std::max({h[0], h[1], h[2]});
+    const double lambda = options.lengthFitPenaltyVoxels;
     g.components = tracer.components;
     g.voxelSizeNm = skeleton.voxelSize();
     if (options.longAxis) {
@@ -422,7 +470,7 @@ SkeletonGraph buildSkeletonGraph(const openvdb::BoolGrid& skeleton, const Skelet
         g.nodes.clear();
         g.branches.clear();
         tracer.trace(junction, g);
-        for (auto& b : g.branches) measureBranch(b, g, skeleton, options.smoothingSteps, tolerance);
+        for (auto& b : g.branches) measureBranch(b, g, skeleton, options.smoothingSteps, lambda);
         if (!(options.mergeJunctionsWithinNm > 0.0) || round >= 16) break;
         bool merged = false;
         for (const auto& b : g.branches)
@@ -469,7 +517,7 @@ SkeletonGraph buildSkeletonGraph(const openvdb::BoolGrid& skeleton, const Skelet
             }
             for (auto& b : g.branches) {
                 auto radii = b.radiiNm;
-                measureBranch(b, g, skeleton, options.smoothingSteps, tolerance);
+                measureBranch(b, g, skeleton, options.smoothingSteps, lambda);
                 b.radiiNm = radii;
             }
         }

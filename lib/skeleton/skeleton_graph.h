@@ -9,14 +9,18 @@
 ///
 /// Lengths: a branch polyline runs from its first node's position through its voxel
 /// centres to its last node's position (so junction ends are measured from the junction
-/// centroid). Staircase voxel steps make the raw path longer than the curve it samples
-/// (a digital line at 8 degrees to a grid axis is ~5% too long; the raw 26-edge sum is
-/// kept as voxelPathLengthNm), and Gaussian smoothing, which removes the staircase, also
-/// cuts every bend (~4% short on the LM phantom). So the branch length is the length of
-/// the path simplified by Douglas-Peucker within 0.75 voxel: straight runs become their
-/// chord, bends stay. Orientation is measured on the Gaussian-smoothed path (sigma 2
-/// steps, ends pinned): the angle of each segment to the cell's long axis, in [0, 90]
-/// degrees (90 = transverse), length-weighted.
+/// centroid). The thinned path is a digital curve: it steps in a staircase and wobbles by up
+/// to a voxel about the tube's axis, so the raw path is long (a digital line at 8 degrees to
+/// a grid axis is ~5% too long; the raw 26-edge sum is kept as voxelPathLengthNm), and so is
+/// any polyline through its voxel centres (Douglas-Peucker within 0.75 voxel keeps the wobble
+/// as vertices: +3% on digital tubes, tori and helices).
+/// Gaussian smoothing removes the staircase but shrinks every bend and arc. The branch length
+/// is the length of the l1 trend filter of the path (in index space, ends pinned): the curve
+/// closest to the voxel centres with the least total turning, weighted by
+/// lengthFitPenaltyVoxels. It is piecewise straight with few kinks, so straight runs become
+/// straight, bends stay, and arcs keep their radius. Orientation is measured on the
+/// Gaussian-smoothed path (sigma 2 steps, ends pinned): the angle of each segment to the
+/// cell's long axis, in [0, 90] degrees (90 = transverse), length-weighted.
 #include <openvdb/openvdb.h>
 
 #include <optional>
@@ -47,7 +51,7 @@ struct SkeletonBranch {
     std::vector<openvdb::Vec3d> pointsNm;   ///< node0 position, the path voxel centres, node1 position
     std::vector<openvdb::Vec3d> smoothedNm; ///< pointsNm smoothed along the path (ends pinned)
     std::vector<double> radiiNm;            ///< local mask radius per point of pointsNm (empty without a mask)
-    double lengthNm = 0.0;           ///< length of the voxel path simplified within lengthToleranceVoxels (see above)
+    double lengthNm = 0.0;           ///< length of the l1 trend filter of the polyline (see above)
     double voxelPathLengthNm = 0.0;  ///< length of the raw polyline (sum of 26-edge lengths)
     double euclideanLengthNm = 0.0;  ///< distance between the end nodes (0 for a cycle)
     double meanOrientationDeg = 0.0; ///< length-weighted angle of the smoothed segments to the long axis
@@ -67,12 +71,16 @@ struct SkeletonGraphOptions {
     std::optional<openvdb::Vec3d> longAxis;
     /// The object that was thinned (optional): local radii, the principal axis, tip extension.
     openvdb::BoolGrid::ConstPtr mask;
-    /// Sigma, in path steps, of the Gaussian smoothing used for lengths and orientations.
+    /// Sigma, in path steps, of the Gaussian smoothing of smoothedNm (orientations, resampling).
     double smoothingSteps = 2.0;
-    /// Branch length: the length of the voxel path simplified (Douglas-Peucker) to within
-    /// this many voxel sizes (the largest axis). A 26-connected digital line strays up to
-    /// sqrt(2)/2 voxel from the line it samples, so 0.75 removes the staircase but keeps bends.
-    double lengthToleranceVoxels = 0.75;
+    /// Branch length: the length of the l1 trend filter of the polyline, which minimises
+    /// 1/2 sum |x_i - p_i|^2 + lambda sum |x_(i-1) - 2 x_i + x_(i+1)| in voxel units (p the
+    /// polyline in index space, ends pinned); this is lambda. A kink survives where the
+    /// points on either side pull harder than lambda: a one-voxel wobble does not, a bend does.
+    /// 1 voxel: on digital tubes of radius 1.6-3 voxels (straight at any angle, tori, helices,
+    /// bends) the lengths come out +0.1 % on average, rms 0.8 % (0.5 to 2 give the same within
+    /// about 0.3 %; docs/skeletons.md).
+    double lengthFitPenaltyVoxels = 1.0;
     /// Thinning stops a tube's tip about one radius short of the object's end; with a mask
     /// given, move each tip outwards along the branch by the local radius there. Off by default
     /// (for a network whose true tips are tube centres, leave it off).
