@@ -57,6 +57,27 @@ std::vector<std::uint8_t> distanceFrom(const Box& b, const std::vector<std::uint
     return d;
 }
 
+/// Depth in voxels (6-connected) of the voxels where \p inside is set: 1 next to a voxel of the
+/// box where it is not, up to \p maxDepth (255 deeper); 0 outside.
+std::vector<std::uint8_t> depthWithin(const Box& b, const std::vector<std::uint8_t>& inside, int maxDepth)
+{
+    const std::size_t sy = std::size_t(b.nx), sz = sy * b.ny;
+    std::vector<std::uint8_t> surface(b.size(), 0);
+    for (int k = 0; k < b.nz; ++k)
+        for (int j = 0; j < b.ny; ++j)
+            for (int i = 0; i < b.nx; ++i) {
+                const std::size_t m = b.index(i, j, k);
+                if (!inside[m]) continue;
+                surface[m] = (i > 0 && !inside[m - 1]) || (i + 1 < b.nx && !inside[m + 1]) ||
+                    (j > 0 && !inside[m - sy]) || (j + 1 < b.ny && !inside[m + sy]) || (k > 0 && !inside[m - sz]) ||
+                    (k + 1 < b.nz && !inside[m + sz]);
+            }
+    // Distance from the surface layer, within the set, plus one.
+    std::vector<std::uint8_t> d = distanceFrom(b, surface, maxDepth - 1);
+    for (std::size_t m = 0; m < d.size(); ++m) d[m] = !inside[m] ? 0 : d[m] == 255 ? 255 : std::uint8_t(d[m] + 1);
+    return d;
+}
+
 /// Sampled, normalised 1D Gaussian of \p sigma voxels, radius ceil(3 sigma).
 std::vector<double> gaussianKernel(double sigma)
 {
@@ -207,9 +228,7 @@ public:
         // (the core) keep their class.
         const int band = options.bandVoxels;
         const auto dT = distanceFrom(box_, isT, band), dJ = distanceFrom(box_, isJ, band);
-        std::vector<std::uint8_t> notT(n), notJ(n);
-        for (std::size_t m = 0; m < n; ++m) notT[m] = !isT[m], notJ[m] = !isJ[m];
-        const auto depthT = distanceFrom(box_, notT, band + 1), depthJ = distanceFrom(box_, notJ, band + 1);
+        const auto depthT = depthWithin(box_, isT, band + 1), depthJ = depthWithin(box_, isJ, band + 1);
         const auto dAny = distanceFrom(box_, any, fitMargin_);
         inT_.assign(n, 0);
         inJ_.assign(n, 0);
