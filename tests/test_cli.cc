@@ -198,6 +198,15 @@ TEST(Cli, PreprocessThenSegmentTheEmPhantom)
     EXPECT_EQ(r.exitCode, 1);
     EXPECT_NE(r.err.find("--fit-image"), std::string::npos) << r.err;
     EXPECT_FALSE(fileExists(dir.file("y.vdb")));
+    // The fit belongs to the em-dyad recipe: elsewhere the options are errors, not ignored.
+    r = runMyomesh("segment '" + dir.file("b.vdb") + "' --auto-seeds --fit-image '" + dir.file("em/image.mrc") + "' -o '" +
+                   dir.file("y.vdb") + "'");
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.err.find("--fit-image"), std::string::npos) << r.err;
+    r = runMyomesh("segment '" + dir.file("b.vdb") + "' --preset em-dyad --psf-sigma 3.5 -o '" + dir.file("y.vdb") + "'");
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.err.find("--psf-sigma"), std::string::npos) << r.err;
+    EXPECT_FALSE(fileExists(dir.file("y.vdb")));
     EXPECT_EQ(runMyomesh("segment '" + dir.file("b.vdb") + "' -o '" + dir.file("x.vdb") + "'").exitCode, 1);
     EXPECT_FALSE(fileExists(dir.file("x.vdb")));
     EXPECT_EQ(runMyomesh("diffuse '" + dir.file("b.vdb") + "' -o '" + dir.file("d.vdb") + "' --iterations 0").exitCode, 1);

@@ -9,6 +9,7 @@
 #include "segment/seeds.h"
 #include "segment/segment_em_dyad.h"
 
+#include <cmath>
 #include <iostream>
 #include <limits>
 #include <map>
@@ -83,6 +84,9 @@ void runSegment(const SegmentArgs& args, const CommonFlags& flags)
     if (modes == 0) throw Error("segment", "give --seeds FILE, --auto-seeds or --preset em-dyad");
     if (args.autoSeeds && !args.seedsPath.empty() && args.preset.empty())
         throw Error("--auto-seeds", "cannot be combined with --seeds (use --preset em-dyad --seeds FILE to add manual seeds)");
+    // The fit is part of the em-dyad recipe only: elsewhere the option would be silently unused.
+    if (args.preset != "em-dyad" && !args.fitImage.empty()) throw Error("--fit-image", "needs --preset em-dyad");
+    if (args.fitImage.empty() && !std::isnan(args.psfSigma)) throw Error("--psf-sigma", "needs --fit-image");
     openvdb::FloatGrid::Ptr image = readImage(args);
 
     FastMarchingOptions marching;
