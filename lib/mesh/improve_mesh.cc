@@ -445,8 +445,9 @@ std::size_t Improver::coarsenPass(double maxEdge)
             out.push_back({(P(mesh_.to_vertex_handle(*h)) - P(v)).norm(), *h});
         std::sort(out.begin(), out.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
         for (const auto& [len, h] : out) {
+            // OpenMesh's topological test last: it costs more than the geometric ones,
+            // which reject most candidates (the accepted collapses are the same).
             const VH u = mesh_.to_vertex_handle(h);
-            if (!mesh_.is_collapse_ok(h)) continue;
             const VH vc = mesh_.to_vertex_handle(mesh_.next_halfedge_handle(h));
             const VH vd = mesh_.to_vertex_handle(mesh_.next_halfedge_handle(mesh_.opposite_halfedge_handle(h)));
             if (mesh_.valence(vc) <= 3 || mesh_.valence(vd) <= 3) continue;
@@ -457,6 +458,7 @@ std::size_t Improver::coarsenPass(double maxEdge)
             double oldQ = 0;
             const double q = collapseQuality(h, P(u), turnCos, 0.1 * maxEdge, &oldQ);
             if (q < 0 || q < std::min(oldQ, 1.25)) continue;
+            if (!mesh_.is_collapse_ok(h)) continue;
             for (auto w = mesh_.cvv_iter(v); w.is_valid(); ++w) locked[w->idx()] = 1;
             mesh_.collapse(h);
             ++removed;
