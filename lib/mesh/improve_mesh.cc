@@ -50,6 +50,26 @@ struct AngleScale {
         const double A = angleBetween(b - a, c - a), B = angleBetween(c - b, a - b);
         return std::min({corner(A), corner(B), corner(kPi - A - B)});
     }
+    /// "triangle(a, b, c) >= q" from the corners' cosines, without the arc tangents: most
+    /// triangles of a good mesh pass, and the passes need only the verdict for them.
+    struct Bound {
+        double cosMin, cosMax; // every corner's cosine must lie in [cosMax, cosMin]
+    };
+    Bound bound(double q) const
+    {
+        const double lo = q * minAngle, hi = kPi - q * (kPi - maxAngle);
+        if (!(lo <= hi)) return {-2, 2}; // no triangle qualifies
+        return {std::cos(lo), std::cos(hi)};
+    }
+    static bool cornerWithin(const Vec3& u, const Vec3& v, const Bound& b)
+    {
+        const double l = u.norm() * v.norm(), d = OpenMesh::dot(u, v);
+        return l > 0 && d <= b.cosMin * l && d >= b.cosMax * l;
+    }
+    static bool within(const Vec3& a, const Vec3& b, const Vec3& c, const Bound& q)
+    {
+        return cornerWithin(b - a, c - a, q) && cornerWithin(c - b, a - b, q) && cornerWithin(a - c, b - c, q);
+    }
 };
 
 void triangleAngles(const Vec3& a, const Vec3& b, const Vec3& c, double& lo, double& hi)
@@ -254,6 +274,7 @@ private:
 std::size_t Improver::flipPass()
 {
     const double ridgeCos = std::cos(o_.featureAngleDeg * kDeg);
+    const AngleScale::Bound wellInside = scale_.bound(1.5);
     std::size_t flips = 0;
     // An edge's test reads its two faces, the valences of its ends and whether its opposite
     // vertices are joined; a flip of (a, b) into (c, d) changes those only for the edges of
@@ -279,8 +300,10 @@ std::size_t Improver::flipPass()
             const VH vd = mesh_.to_vertex_handle(mesh_.next_halfedge_handle(h1));
             // The quality test first: it is the cheapest and rejects most edges.
             const Vec3 a = P(va), b = P(vb), c = P(vc), d = P(vd);
+            // Both well inside the target: not worth a flip.
+            if (AngleScale::within(a, b, c, wellInside) && AngleScale::within(b, a, d, wellInside)) continue;
             const double oldQ = std::min(scale_.triangle(a, b, c), scale_.triangle(b, a, d));
-            if (oldQ >= 1.5) continue; // both well inside the target: not worth a flip
+            if (oldQ >= 1.5) continue;
             const double newQ = std::min(scale_.triangle(a, d, c), scale_.triangle(d, b, c));
             if (!(newQ > oldQ + 1e-9)) continue;
             if (!mesh_.is_flip_ok(e) || mesh_.valence(va) <= 3 || mesh_.valence(vb) <= 3) continue;
@@ -637,6 +660,7 @@ std::size_t Improver::smoothPass()
     });
 
     const double turnCos = std::cos(o_.maxNormalTurnDeg * kDeg);
+    const AngleScale::Bound good125 = scale_.bound(1.25);
     std::vector<int> moved(n, 0);
     for (std::size_t c = 0; c + 1 < colourStart_.size(); ++c) {
         tbb::parallel_for(tbb::blocked_range<int>(colourStart_[c], colourStart_[c + 1], 256), [&](const tbb::blocked_range<int>& r) {
@@ -673,15 +697,18 @@ std::size_t Improver::smoothPass()
                 }
                 // The ring before the move.
                 oldNormal.resize(k);
-                double oldQ = std::numeric_limits<double>::max();
                 Vec3 around(0, 0, 0);
+                bool good = true; // every triangle at or above 1.25: its exact worst is not needed
                 for (int i = 0; i < k; ++i) {
                     const Vec3& b = pos_[rv[i]];
                     const Vec3& cc = pos_[rv[(i + 1) % k]];
                     oldNormal[i] = faceCross(x, b, cc);
                     around += oldNormal[i];
-                    oldQ = std::min(oldQ, scale_.triangle(x, b, cc));
+                    good = good && AngleScale::within(x, b, cc, good125);
                 }
+                double oldQ = std::numeric_limits<double>::max();
+                if (!good)
+                    for (int i = 0; i < k; ++i) oldQ = std::min(oldQ, scale_.triangle(x, pos_[rv[i]], pos_[rv[(i + 1) % k]]));
                 const double need = std::min(oldQ, 1.25);
                 // Where the ring is poor, the tangential centroid move competes with the
                 // angle-based one and the best valid step wins.
@@ -708,8 +735,12 @@ std::size_t Improver::smoothPass()
                             if (!(l1 > 0)) ok = false;
                             else if (l0 > 1e-6 * (b - cc).sqrnorm()) ok = OpenMesh::dot(nn, oldNormal[i]) >= turnCos * l0 * l1;
                             else ok = OpenMesh::dot(nn, around) > 0; // sliver before: its normal means nothing
-                            if (ok) newQ = std::min(newQ, scale_.triangle(y, b, cc));
+                            if (!ok) break;
+                            // One candidate: the first step that keeps every triangle at 1.25 wins.
+                            if (candidates == 1) ok = AngleScale::within(y, b, cc, good125);
+                            else newQ = std::min(newQ, scale_.triangle(y, b, cc));
                         }
+                        if (ok && candidates == 1) newQ = need; // passed the bound test
                         if (ok && newQ >= need && newQ > bestQ) {
                             bestQ = newQ, best = y;
                             if (candidates == 1) break;
