@@ -14,6 +14,7 @@
 #include <cmath>
 #include <future>
 #include <limits>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -232,7 +233,10 @@ private:
     Vec3 P(VH v) const { return mesh_.point(v); }
     /// Geometric test of collapsing edge a->b with b placed at \p p: the faces that survive
     /// keep their normals within the turn limit; returns their worst quality (or -1).
-    double collapseQuality(HH h, const Vec3& p, double maxTurnCos, double maxPlaneDistance, double* oldQuality) const;
+    /// With \p clampAt, qualities above it count as clampAt: enough for tests against it,
+    /// and most faces are then decided without the arc tangents.
+    double collapseQuality(HH h, const Vec3& p, double maxTurnCos, double maxPlaneDistance, double* oldQuality,
+                           const std::optional<double>& clampAt = std::nullopt) const;
     Vec3 vertexNormal(VH v) const
     {
         Vec3 n(0, 0, 0);
@@ -330,8 +334,14 @@ std::size_t Improver::flipPass()
 // ---------------------------------------------------------------------------------------
 // Collapses.
 
-double Improver::collapseQuality(HH h, const Vec3& p, double maxTurnCos, double maxPlaneDistance, double* oldQuality) const
+double Improver::collapseQuality(HH h, const Vec3& p, double maxTurnCos, double maxPlaneDistance, double* oldQuality,
+                                 const std::optional<double>& clampAt) const
 {
+    const AngleScale::Bound enough = scale_.bound(clampAt.value_or(0));
+    auto quality = [&](const Vec3& a, const Vec3& b, const Vec3& c) {
+        if (!clampAt) return scale_.triangle(a, b, c);
+        return AngleScale::within(a, b, c, enough) ? *clampAt : std::min(*clampAt, scale_.triangle(a, b, c));
+    };
     const VH va = mesh_.from_vertex_handle(h), vb = mesh_.to_vertex_handle(h);
     double newQ = std::numeric_limits<double>::max(), oldQ = newQ;
     for (VH v : {va, vb})
@@ -346,7 +356,7 @@ double Improver::collapseQuality(HH h, const Vec3& p, double maxTurnCos, double 
                 hasB |= *u == vb;
                 after[k] = (*u == va || *u == vb) ? p : before[k];
             }
-            oldQ = std::min(oldQ, scale_.triangle(before[0], before[1], before[2]));
+            oldQ = std::min(oldQ, quality(before[0], before[1], before[2]));
             const Vec3 n0 = faceCross(before[0], before[1], before[2]);
             // Shape error: distance of the new point from the planes of the old faces.
             const double l0n = n0.norm();
@@ -356,7 +366,7 @@ double Improver::collapseQuality(HH h, const Vec3& p, double maxTurnCos, double 
             const double l0 = n0.norm(), l1 = n1.norm();
             if (l1 <= 1e-12 * (after[1] - after[0]).sqrnorm()) return -1;
             if (l0 > 0 && OpenMesh::dot(n0, n1) < maxTurnCos * l0 * l1) return -1;
-            newQ = std::min(newQ, scale_.triangle(after[0], after[1], after[2]));
+            newQ = std::min(newQ, quality(after[0], after[1], after[2]));
         }
     if (oldQuality) *oldQuality = oldQ;
     return newQ;
@@ -479,7 +489,8 @@ std::size_t Improver::coarsenPass(double maxEdge)
                 shortEdges = (P(*w) - P(u)).norm() <= maxEdge;
             if (!shortEdges) continue;
             double oldQ = 0;
-            const double q = collapseQuality(h, P(u), turnCos, 0.1 * maxEdge, &oldQ);
+            // Qualities clamped at 1.25 give the same verdict.
+            const double q = collapseQuality(h, P(u), turnCos, 0.1 * maxEdge, &oldQ, 1.25);
             if (q < 0 || q < std::min(oldQ, 1.25)) continue;
             if (!mesh_.is_collapse_ok(h)) continue;
             for (auto w = mesh_.cvv_iter(v); w.is_valid(); ++w) locked[w->idx()] = 1;
