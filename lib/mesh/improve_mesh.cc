@@ -461,17 +461,27 @@ std::size_t Improver::coarsenPass(double maxEdge)
 {
     const double flatCos = std::cos(o_.coarsenFlatnessDeg * kDeg);
     const double turnCos = std::cos(std::min(o_.maxNormalTurnDeg, 2 * o_.coarsenFlatnessDeg) * kDeg);
-    std::vector<char> locked(mesh_.n_vertices(), 0);
+    // A collapse changes the faces of the removed vertex's neighbours only, and those are
+    // locked for the rest of the pass: the others' flatness can be decided beforehand.
+    const int n = static_cast<int>(mesh_.n_vertices());
+    std::vector<char> flat(n, 0);
+    tbb::parallel_for(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& r) {
+        for (int i = r.begin(); i < r.end(); ++i) {
+            const VH v(i);
+            if (mesh_.status(v).deleted() || !uniformMarker(v)) continue;
+            const Vec3 normal = vertexNormal(v);
+            bool isFlat = true;
+            for (auto f = mesh_.cvf_iter(v); f.is_valid() && isFlat; ++f) {
+                const Vec3 fn = faceNormalArea(*f);
+                isFlat = OpenMesh::dot(fn, normal) >= flatCos * fn.norm();
+            }
+            flat[i] = isFlat;
+        }
+    });
+    std::vector<char> locked(n, 0);
     std::size_t removed = 0;
     for (VH v : mesh_.vertices()) {
-        if (mesh_.status(v).deleted() || locked[v.idx()] || !uniformMarker(v)) continue;
-        const Vec3 n = vertexNormal(v);
-        bool flat = true;
-        for (auto f = mesh_.cvf_iter(v); f.is_valid() && flat; ++f) {
-            const Vec3 fn = faceNormalArea(*f);
-            flat = OpenMesh::dot(fn, n) >= flatCos * fn.norm();
-        }
-        if (!flat) continue;
+        if (!flat[v.idx()] || locked[v.idx()] || mesh_.status(v).deleted()) continue;
         // Neighbours by distance; collapse onto the nearest that keeps edges short.
         std::vector<std::pair<double, HH>> out;
         for (auto h = mesh_.cvoh_iter(v); h.is_valid(); ++h)
