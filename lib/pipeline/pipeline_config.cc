@@ -241,10 +241,13 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
             // 40 nm voxels: a 250 nm tube is 6 voxels across (at 59 nm its volume is 2-3 % short).
             stage("density", "density", {"network.pqr"}, "network_density.vdb", {{"voxel-size", 40.0}}),
             stage("surface", "surface", {"network_density.vdb"}, "network_surface.off", {{"name", "ttubule"}}),
-            // Coarsening to 100 nm edges (8 around a 250 nm tube) where the surface bends by at
-            // most 25 degrees keeps the volume (2e-5) and cuts the triangles 2.8x and the tetrahedra 2.4x.
+            // Coarsening to edges of up to 150 nm where the surface bends by at most 25 degrees
+            // (each collapse departs at most 15 nm from the faces it replaces) cuts the paper-sized
+            // network's triangles 4.2x and halves TetGen's time: volume -6e-5, area +0.75 %, mean
+            // departure from the isosurface 2.2 nm, largest 16 nm, a quarter of a 59 nm voxel.
+            // With 100 nm: 2.8x, area +0.37 %, largest departure 10 nm (docs/meshing.md).
             stage("improve", "improve", {"network_surface.off"}, "network.off",
-                  {{"name", "ttubule"}, {"min-iterations", 3}, {"iterations", 6}, {"coarsen", 100.0}, {"coarsen-flatness", 25.0}}),
+                  {{"name", "ttubule"}, {"min-iterations", 3}, {"iterations", 6}, {"coarsen", 150.0}, {"coarsen-flatness", 25.0}}),
             stage("mdl", "convert", {"network.off"}, "network.mdl", {{"name", "ttubule"}}),
             // Section 3.2 / Fig. 4G-H: tetrahedra between the bounding sphere and the network, the
             // tubes empty; the improved surface kept as it is (see em-dyad).
