@@ -221,6 +221,18 @@ TEST(CliRun, LmNetworkPresetOnThePhantom)
     ASSERT_EQ(j["tetrahedral"]["regions"].size(), 1u);
     EXPECT_EQ(j["tetrahedral"]["regions"][0]["id"], 1);
     EXPECT_TRUE(fs::exists(dir.file("run/network_orientation.svg")));
+    // The tetrahedra below the preset's 10 degree bound: none exactly when the smallest angle
+    // is above it, and never more than the histogram's angles below it.
+    const json& tets = j["tetrahedral"];
+    ASSERT_EQ(tets["min_dihedral_bound_deg"].get<double>(), 10.0);
+    const auto below = tets["tetrahedra_below_bound"].get<std::size_t>();
+    EXPECT_EQ(below > 0, tets["min_dihedral_deg"].get<double>() < 10.0);
+    std::ifstream stageResult(dir.file("run/tetmesh.json"));
+    const json histogram = json::parse(stageResult)["result"]["dihedral_histogram"];
+    std::size_t anglesBelow = 0;
+    for (int bin = 0; bin < 10; ++bin) anglesBelow += histogram[bin].get<std::size_t>();
+    EXPECT_LE(below, anglesBelow);
+    EXPECT_LT(below, tets["tetrahedra"].get<std::size_t>() / 1000);
 }
 
 TEST(CliRun, LmNetworkPresetOnTheEmPhantom)

@@ -139,6 +139,12 @@ json pipelineKeyNumbers(const json& manifest, const std::string& runDir)
     if (!tets.is_null()) {
         k["tetrahedral"] = {{"tetrahedra", tets.value("tetrahedra", 0)}, {"min_dihedral_deg", tets.value("min_dihedral_deg", 0.0)},
                             {"max_dihedral_deg", tets.value("max_dihedral_deg", 0.0)}, {"regions", tets.value("regions", json::array())}};
+        // The smallest angle is one tetrahedron's; how many miss the bound says more.
+        const json smoothing = tets.value("smoothing", json::object());
+        if (smoothing.value("bound_deg", 0.0) > 0 && smoothing.contains("remaining_below")) {
+            k["tetrahedral"]["min_dihedral_bound_deg"] = smoothing["bound_deg"];
+            k["tetrahedral"]["tetrahedra_below_bound"] = smoothing["remaining_below"];
+        }
     }
     if (!thickness.empty()) k["jsr_thickness_nm"] = thickness;
     if (!network.is_null()) {
@@ -267,7 +273,11 @@ std::string writePipelineReport(const json& manifest, const std::string& runDir)
     if (k.contains("tetrahedral")) {
         const json& t = k["tetrahedral"];
         md << "## Tetrahedral mesh\n\n" << t["tetrahedra"] << " tetrahedra; dihedral angles " << fmt(t["min_dihedral_deg"].get<double>(), 3)
-           << " to " << fmt(t["max_dihedral_deg"].get<double>(), 3) << " degrees.\n\n| region | tetrahedra | volume (nm³) |\n|---|---|---|\n";
+           << " to " << fmt(t["max_dihedral_deg"].get<double>(), 3) << " degrees";
+        if (t.contains("tetrahedra_below_bound"))
+            md << "; " << t["tetrahedra_below_bound"] << " tetrahedra with an angle below the " << fmt(t["min_dihedral_bound_deg"].get<double>())
+               << "-degree bound (TetGen cannot refine against the kept surfaces)";
+        md << ".\n\n| region | tetrahedra | volume (nm³) |\n|---|---|---|\n";
         for (const json& r : t["regions"]) md << "| " << r.value("id", 0) << " | " << r.value("tetrahedra", 0) << " | " << fmt(r.value("volume", 0.0), 6) << " |\n";
         md << "\n";
     }

@@ -44,6 +44,8 @@ struct TetMeshReport {
     double seconds = 0;                         ///< TetGen's wall time (child process included); 0 when not meshed here
     std::size_t smoothedBelow = 0;              ///< tetrahedra below the dihedral bound after TetGen (before smoothing)
     std::size_t smoothedMoves = 0;              ///< vertex moves of the sliver smoothing
+    std::size_t smoothedRemaining = 0;          ///< tetrahedra still below the dihedral bound after smoothing
+    double dihedralBoundDeg = 0;                ///< that bound (0: none, nothing smoothed)
     double smoothSeconds = 0;                   ///< time of the sliver smoothing
 };
 

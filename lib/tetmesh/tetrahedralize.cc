@@ -114,7 +114,9 @@ nlohmann::json tetMeshReportJson(const TetMeshReport& report)
     j["regions"] = regions;
     j["dihedral_histogram"] = report.dihedralHistogram;
     j["seconds"] = report.seconds;
-    j["smoothing"] = {{"below_before", report.smoothedBelow}, {"moves", report.smoothedMoves}, {"seconds", report.smoothSeconds}};
+    j["smoothing"] = {{"below_before", report.smoothedBelow}, {"moves", report.smoothedMoves},
+                      {"remaining_below", report.smoothedRemaining}, {"bound_deg", report.dihedralBoundDeg},
+                      {"seconds", report.smoothSeconds}};
     return j;
 }
 
@@ -194,6 +196,15 @@ bool movable(const TetMesh& mesh, const std::vector<int>& star, int v)
 }
 
 } // namespace
+
+void recordSliverSmoothing(TetMeshReport& report, const SliverSmoothing& smoothing, double boundDeg)
+{
+    report.smoothedBelow = smoothing.below;
+    report.smoothedMoves = smoothing.moved;
+    report.smoothedRemaining = smoothing.remaining;
+    report.smoothSeconds = smoothing.seconds;
+    report.dihedralBoundDeg = boundDeg;
+}
 
 SliverSmoothing improveSmallDihedrals(TetMesh& mesh, double targetDeg)
 {
@@ -913,9 +924,7 @@ TetMesh tetrahedralizeSurfaces(const TetrahedralizeOptions& options, TetMeshRepo
     if (report) {
         *report = computeTetMeshReport(mesh);
         report->seconds = seconds;
-        report->smoothedBelow = smoothing.below;
-        report->smoothedMoves = smoothing.moved;
-        report->smoothSeconds = smoothing.seconds;
+        recordSliverSmoothing(*report, smoothing, options.smoothSlivers ? options.minDihedralDeg : 0.0);
     }
     return mesh;
 }

@@ -116,6 +116,9 @@ struct SliverSmoothing {
 /// dihedral angle smaller than the star had before.
 SliverSmoothing improveSmallDihedrals(TetMesh& mesh, double targetDeg);
 
+/// Copies what the smoothing did, against \p boundDeg (0: it did not run), into the report.
+void recordSliverSmoothing(TetMeshReport& report, const SliverSmoothing& smoothing, double boundDeg);
+
 /// The whole step: buildTetgenPlc, tetgenSwitches, runTetgen, improveSmallDihedrals (when
 /// options.smoothSlivers and minDihedralDeg > 0); fills \p report when given.
 TetMesh tetrahedralizeSurfaces(const TetrahedralizeOptions& options, TetMeshReport* report = nullptr);

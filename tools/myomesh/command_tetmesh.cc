@@ -85,9 +85,7 @@ void runTetmesh(const TetmeshArgs& args, const CommonFlags& flags)
     if (options.smoothSlivers) smoothing = improveSmallDihedrals(mesh, options.minDihedralDeg);
     TetMeshReport report = computeTetMeshReport(mesh);
     report.seconds = seconds;
-    report.smoothedBelow = smoothing.below;
-    report.smoothedMoves = smoothing.moved;
-    report.smoothSeconds = smoothing.seconds;
+    recordSliverSmoothing(report, smoothing, options.smoothSlivers ? options.minDihedralDeg : 0.0);
     writeTetMesh(args.output, mesh, write);
 
     nlohmann::json j = tetMeshReportJson(report);
