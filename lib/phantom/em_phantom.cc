@@ -321,7 +321,7 @@ Phantom makeEmPhantom(const PhantomOptions& options)
         for (std::size_t n = dims.index(0, 0, k), end = n + std::size_t(dims.nx) * dims.ny; n < end; ++n)
             texture[n] = float(standardNormalAt(seed, kTextureStream, n));
     });
-    gaussianBlur(texture, dims, Vec3d(kTextureSigmaNm / h));
+    gaussianBlur(texture, dims.dim(), Vec3d(kTextureSigmaNm / h), kBlurRadiusSigmas);
     const float textureMax = tbb::parallel_reduce(
         tbb::blocked_range<std::size_t>(0, count), 0.0f,
         [&](const tbb::blocked_range<std::size_t>& r, float m) {
@@ -336,7 +336,7 @@ Phantom makeEmPhantom(const PhantomOptions& options)
         const int label = labels[n];
         clean[n] = label == 1 ? float(kTtubule) : label != 0 ? float(kSr) : float(kBackground) + textureGain * texture[n];
     }
-    gaussianBlur(clean, dims, Vec3d(kBlurSigmaNm / h));
+    gaussianBlur(clean, dims.dim(), Vec3d(kBlurSigmaNm / h), kBlurRadiusSigmas);
     const double noiseSigma = (kBackground - kTtubule) / kSnr;
     std::vector<float> noisy(count);
     forEachSlice(dims.nz, [&](int k) {

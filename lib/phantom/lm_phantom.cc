@@ -252,7 +252,8 @@ Phantom makeLmPhantom(const PhantomOptions& options)
     const double voxelVolume = h * h * h;
     const double tubeVolume = double(samplesInside) / kAllSamples * voxelVolume;
 
-    gaussianBlur(clean, dims, Vec3d(kPsfSigmaXyNm / h, kPsfSigmaXyNm / h, kPsfSigmaZNm / h));
+    gaussianBlur(clean, dims.dim(), Vec3d(kPsfSigmaXyNm / h, kPsfSigmaXyNm / h, kPsfSigmaZNm / h),
+                 kBlurRadiusSigmas);
     // SNR of the blurred tubes (the z blur flattens 250 nm tubes to about a third of the
     // clean contrast), so the stated SNR is what a user sees in the stack.
     double blurredInside = 0.0;

@@ -4,10 +4,11 @@
 /// - a counter-based random number generator: each value is a hash of (seed, stream,
 ///   index), so a voxel's noise depends on nothing but its index and the result is the
 ///   same whatever the thread count or the order of evaluation;
-/// - dense x-fastest float volumes with a separable Gaussian blur;
+/// - dense x-fastest volumes (blurred with core/gaussian_blur.h);
 /// - copying dense arrays into grids in which every voxel of the index box is active
 ///   (background-valued voxels too, so readers and writers see the full dims);
 /// - Gauss-Legendre quadrature nodes for the exact volumes of the ground truth.
+#include "core/gaussian_blur.h"
 #include "core/volume.h"
 
 #include <openvdb/openvdb.h>
@@ -67,6 +68,7 @@ struct DenseDims {
     {
         return std::size_t(i) + std::size_t(nx) * (std::size_t(j) + std::size_t(ny) * std::size_t(k));
     }
+    openvdb::Coord dim() const { return openvdb::Coord(nx, ny, nz); }
     openvdb::CoordBBox indexBox() const
     {
         return openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(nx - 1, ny - 1, nz - 1));
@@ -82,49 +84,9 @@ void forEachSlice(int nz, const F& f)
     });
 }
 
-/// Normalised 1D Gaussian kernel of standard deviation \p sigma (in samples), radius ceil(4 sigma).
-inline std::vector<double> gaussianKernel(double sigma)
-{
-    const int radius = std::max(1, int(std::ceil(4.0 * sigma)));
-    std::vector<double> kernel(2 * radius + 1);
-    double sum = 0.0;
-    for (int t = -radius; t <= radius; ++t) sum += kernel[t + radius] = std::exp(-0.5 * t * t / (sigma * sigma));
-    for (double& w : kernel) w /= sum;
-    return kernel;
-}
-
-/// Convolves \p values with a Gaussian of standard deviation sigma[axis] voxels along each
-/// axis in turn (the 3D Gaussian is separable). Samples beyond the box repeat the edge
-/// sample, so a constant volume stays constant. A sigma <= 0 leaves that axis alone.
-inline void gaussianBlur(std::vector<float>& values, const DenseDims& dims, const openvdb::Vec3d& sigma)
-{
-    const int n[3] = {dims.nx, dims.ny, dims.nz};
-    const std::size_t stride[3] = {1, std::size_t(dims.nx), std::size_t(dims.nx) * std::size_t(dims.ny)};
-    std::vector<float> source;
-    for (int axis = 0; axis < 3; ++axis) {
-        if (!(sigma[axis] > 0.0) || n[axis] < 2) continue;
-        const std::vector<double> kernel = gaussianKernel(sigma[axis]);
-        const int radius = int(kernel.size() / 2);
-        source = values;
-        // Lines along `axis` are indexed by the two other coordinates; parallel over the slowest one.
-        const int a1 = axis == 0 ? 1 : 0, a2 = axis == 2 ? 1 : 2;
-        tbb::parallel_for(tbb::blocked_range<int>(0, n[a2]), [&](const tbb::blocked_range<int>& range) {
-            for (int c2 = range.begin(); c2 != range.end(); ++c2) {
-                for (int c1 = 0; c1 < n[a1]; ++c1) {
-                    const std::size_t base = std::size_t(c1) * stride[a1] + std::size_t(c2) * stride[a2];
-                    for (int t = 0; t < n[axis]; ++t) {
-                        double sum = 0.0;
-                        for (int s = -radius; s <= radius; ++s) {
-                            const int q = std::min(std::max(t + s, 0), n[axis] - 1);
-                            sum += kernel[s + radius] * source[base + std::size_t(q) * stride[axis]];
-                        }
-                        values[base + std::size_t(t) * stride[axis]] = float(sum);
-                    }
-                }
-            }
-        });
-    }
-}
+/// The phantoms' blur kernels reach 4 sigma (weights down to 3e-4 of the peak); the embedded
+/// data and the tests' expected values were made with it.
+constexpr double kBlurRadiusSigmas = 4.0;
 
 /// A grid of \p values (x fastest over \p dims) with every voxel of the index box active,
 /// the nm transform (index (i,j,k) at (i,j,k) * voxelSizeNm), the index box, `modality`

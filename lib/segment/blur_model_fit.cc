@@ -1,10 +1,8 @@
 #include "segment/blur_model_fit.h"
 
 #include "core/error.h"
+#include "core/gaussian_blur.h"
 #include "core/volume.h"
-
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <array>
@@ -78,18 +76,13 @@ std::vector<std::uint8_t> depthWithin(const Box& b, const std::vector<std::uint8
     return d;
 }
 
-/// Sampled, normalised 1D Gaussian of \p sigma voxels, radius ceil(3 sigma).
-std::vector<double> gaussianKernel(double sigma)
-{
-    const int r = std::max(1, int(std::ceil(3.0 * sigma)));
-    std::vector<double> k(2 * r + 1);
-    double sum = 0.0;
-    for (int t = -r; t <= r; ++t) sum += k[t + r] = std::exp(-0.5 * t * t / (sigma * sigma));
-    for (double& v : k) v /= sum;
-    return k;
-}
+/// The model's kernels stop at 3 sigma (weights down to 1.1% of the peak); the fitted
+/// thresholds depend on it.
+constexpr double kKernelRadiusSigmas = 3.0;
 
+/// The model's Gaussian: per axis (for gaussianBlur) and as a 3D stencil (for single-voxel updates).
 struct Kernels {
+    openvdb::Vec3d sigma;                    ///< in voxels, x, y, z
     std::array<std::vector<double>, 3> axis; ///< x, y, z
     std::vector<double> stencil;             ///< the 3D kernel, x fastest
     std::array<int, 3> radius{};
@@ -99,54 +92,14 @@ Kernels makeKernels(double sigmaNm, const openvdb::Vec3d& h)
 {
     Kernels k;
     for (int a = 0; a < 3; ++a) {
-        k.axis[a] = gaussianKernel(sigmaNm / h[a]);
+        k.sigma[a] = sigmaNm / h[a];
+        k.axis[a] = gaussianKernel(k.sigma[a], kKernelRadiusSigmas);
         k.radius[a] = int(k.axis[a].size() / 2);
     }
     for (double gz : k.axis[2])
         for (double gy : k.axis[1])
             for (double gx : k.axis[0]) k.stencil.push_back(gx * gy * gz);
     return k;
-}
-
-/// Separable Gaussian blur of \p a in place (clamped at the box's faces). Lines that are all
-/// zero stay zero without work (the class indicators are sparse).
-void blur(const Box& b, std::vector<float>& a, const Kernels& kernels)
-{
-    std::vector<float> out(a.size());
-    const std::array<int, 3> dims = {b.nx, b.ny, b.nz};
-    const std::array<std::size_t, 3> stride = {1, std::size_t(b.nx), std::size_t(b.nx) * b.ny};
-    for (int axis = 0; axis < 3; ++axis) {
-        const auto& k = kernels.axis[axis];
-        const int r = kernels.radius[axis], n = dims[axis];
-        const std::size_t s = stride[axis];
-        // The lines along this axis: indexed by the other two coordinates.
-        const int u = axis == 0 ? 1 : 0, v = axis == 2 ? 1 : 2;
-        const int nu = dims[u], nv = dims[v];
-        tbb::parallel_for(tbb::blocked_range<int>(0, nv), [&](const tbb::blocked_range<int>& range) {
-            std::vector<float> line(std::size_t(n) + 2 * r);
-            for (int iv = range.begin(); iv != range.end(); ++iv)
-                for (int iu = 0; iu < nu; ++iu) {
-                    std::array<int, 3> c{};
-                    c[u] = iu;
-                    c[v] = iv;
-                    const std::size_t base = b.index(c[0], c[1], c[2]);
-                    bool any = false;
-                    for (int t = 0; t < n; ++t) any = any || a[base + std::size_t(t) * s] != 0.0f;
-                    if (!any) {
-                        for (int t = 0; t < n; ++t) out[base + std::size_t(t) * s] = 0.0f;
-                        continue;
-                    }
-                    for (int t = -r; t < n + r; ++t) line[std::size_t(t + r)] = a[base + std::size_t(std::clamp(t, 0, n - 1)) * s];
-                    for (int t = 0; t < n; ++t) {
-                        const float* l = &line[std::size_t(t)];
-                        double sum = 0.0;
-                        for (int q = 0; q <= 2 * r; ++q) sum += k[q] * l[q];
-                        out[base + std::size_t(t) * s] = float(sum);
-                    }
-                }
-        });
-        a.swap(out);
-    }
 }
 
 /// Solves the symmetric system A x = y (Gaussian elimination with partial pivoting); false when singular.
@@ -320,8 +273,9 @@ private:
         bt_.resize(n);
         bj_.resize(n);
         for (std::size_t m = 0; m < n; ++m) bt_[m] = lab[m] == 1, bj_[m] = lab[m] == 2;
-        blur(box_, bt_, kernels_);
-        blur(box_, bj_, kernels_);
+        const Coord dims(box_.nx, box_.ny, box_.nz);
+        gaussianBlur(bt_, dims, kernels_.sigma, kKernelRadiusSigmas);
+        gaussianBlur(bj_, dims, kernels_.sigma, kKernelRadiusSigmas);
         Sums s;
         for (std::size_t m = 0; m < n; ++m) {
             if (!weight_[m]) continue;
