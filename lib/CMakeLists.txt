@@ -64,7 +64,9 @@ add_library(myomesh_mesh STATIC
   mesh/shape_meshes.cc
   mesh/mesh_file.cc
   mesh/triangle_intersection.cc
-  mesh/mesh_quality.cc)
+  mesh/triangle_bvh.cc
+  mesh/mesh_quality.cc
+  mesh/surface_departure.cc)
 target_include_directories(myomesh_mesh PUBLIC ${TETGEN_INCLUDE_DIR})
 target_link_libraries(myomesh_mesh PUBLIC myomesh_core OpenMeshCore ${TETGEN_LIBRARY})
 

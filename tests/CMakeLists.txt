@@ -8,7 +8,7 @@ foreach(src ${test_sources})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src} test_support.cc)
   # Mesh tests link only the mesh libraries, so they build without the volume stages.
-  if(name MATCHES "^test_(mesh_|improve_mesh)")
+  if(name MATCHES "^test_(mesh_|improve_mesh|surface_departure)")
     set(libs myomesh_improve myomesh_mesh)
   elseif(name MATCHES "^test_figures")
     set(libs myomesh_figures myomesh_io myomesh_mesh PNG::PNG)

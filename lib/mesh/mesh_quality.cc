@@ -4,12 +4,12 @@
 
 #include "core/atomic_output.h"
 #include "core/error.h"
+#include "mesh/triangle_bvh.h"
 #include "mesh/triangle_intersection.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
-#include <tbb/parallel_invoke.h>
 #include <tbb/parallel_reduce.h>
 #include <tbb/parallel_sort.h>
 
@@ -21,7 +21,6 @@
 #include <cstdio>
 #include <fstream>
 #include <limits>
-#include <map>
 #include <numeric>
 #include <sstream>
 
@@ -213,155 +212,10 @@ void topology(const TriangleMesh& mesh, MeshQuality& q)
         if (boundary[c] == 0) q.genus += (2 - (V[c] - E[c] + F[c])) / 2;
 }
 
-// ---------------------------------------------------------------------------------------
-// Bounding-volume hierarchy of triangle boxes
-
-struct Box {
-    double lo[3], hi[3];
-    void extend(const Box& o)
-    {
-        for (int k = 0; k < 3; ++k) {
-            lo[k] = std::min(lo[k], o.lo[k]);
-            hi[k] = std::max(hi[k], o.hi[k]);
-        }
-    }
-    /// Closed boxes: touching boxes overlap, as touching triangles intersect.
-    bool overlaps(const Box& o) const
-    {
-        return lo[0] <= o.hi[0] && o.lo[0] <= hi[0] && lo[1] <= o.hi[1] && o.lo[1] <= hi[1] && lo[2] <= o.hi[2] &&
-            o.lo[2] <= hi[2];
-    }
-};
-
-/// A median-split BVH stored depth first: a node's left child follows it, its right child
-/// is at \c right; leaves hold \c count triangles of \c order from \c begin.
-class TriangleBvh {
-public:
-    static constexpr int kLeafSize = 4;
-
-    explicit TriangleBvh(const TriangleMesh& mesh)
-    {
-        const std::size_t n = mesh.triangles.size();
-        boxes_.resize(n);
-        centroids_.resize(n);
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
-            for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                const Triangle& t = mesh.triangles[i];
-                Box b;
-                for (int k = 0; k < 3; ++k) b.lo[k] = b.hi[k] = mesh.vertices[std::size_t(t[0])][k];
-                for (int c = 1; c < 3; ++c)
-                    for (int k = 0; k < 3; ++k) {
-                        const double x = mesh.vertices[std::size_t(t[std::size_t(c)])][k];
-                        b.lo[k] = std::min(b.lo[k], x);
-                        b.hi[k] = std::max(b.hi[k], x);
-                    }
-                boxes_[i] = b;
-                for (int k = 0; k < 3; ++k) centroids_[i][std::size_t(k)] = b.lo[k] + b.hi[k];
-            }
-        });
-        order_.resize(n);
-        std::iota(order_.begin(), order_.end(), 0);
-        if (n == 0) return;
-        nodes_.resize(nodeCount(n));
-        build(0, 0, int(n));
-    }
-
-    const Box& box(int triangle) const { return boxes_[std::size_t(triangle)]; }
-    const std::vector<int>& order() const { return order_; }
-
-    /// Calls \p visit(j) for every triangle j whose box overlaps \p query.
-    template <typename Visit>
-    void query(const Box& query, Visit&& visit) const
-    {
-        if (nodes_.empty()) return;
-        int stack[128];
-        int top = 0;
-        stack[top++] = 0;
-        while (top > 0) {
-            const Node& node = nodes_[std::size_t(stack[--top])];
-            if (!node.box.overlaps(query)) continue;
-            if (node.count > 0) {
-                for (int k = node.begin; k < node.begin + node.count; ++k) {
-                    const int j = order_[std::size_t(k)];
-                    if (boxes_[std::size_t(j)].overlaps(query)) visit(j);
-                }
-            } else {
-                stack[top++] = node.right;
-                stack[top++] = int(&node - nodes_.data()) + 1;
-            }
-        }
-    }
-
-private:
-    struct Node {
-        Box box;
-        int begin = 0, count = 0, right = 0;
-    };
-
-    /// Nodes of the subtree over \p n triangles (depends on n only; memoized).
-    std::size_t nodeCount(std::size_t n)
-    {
-        if (n <= std::size_t(kLeafSize)) return 1;
-        auto it = counts_.find(n);
-        if (it != counts_.end()) return it->second;
-        const std::size_t c = 1 + nodeCount(n / 2) + nodeCount(n - n / 2);
-        counts_[n] = c;
-        return c;
-    }
-    std::size_t countOf(std::size_t n) const { return n <= std::size_t(kLeafSize) ? 1 : counts_.at(n); }
-
-    void build(int index, int b, int e)
-    {
-        Node& node = nodes_[std::size_t(index)];
-        if (e - b <= kLeafSize) {
-            node.begin = b;
-            node.count = e - b;
-            node.box = boxes_[std::size_t(order_[std::size_t(b)])];
-            for (int k = b + 1; k < e; ++k) node.box.extend(boxes_[std::size_t(order_[std::size_t(k)])]);
-            return;
-        }
-        // Split at the median centroid along the widest extent of the centroids.
-        double lo[3], hi[3];
-        for (int k = 0; k < 3; ++k) lo[k] = hi[k] = centroids_[std::size_t(order_[std::size_t(b)])][std::size_t(k)];
-        for (int i = b + 1; i < e; ++i)
-            for (int k = 0; k < 3; ++k) {
-                const double x = centroids_[std::size_t(order_[std::size_t(i)])][std::size_t(k)];
-                lo[k] = std::min(lo[k], x);
-                hi[k] = std::max(hi[k], x);
-            }
-        int axis = 0;
-        for (int k = 1; k < 3; ++k)
-            if (hi[k] - lo[k] > hi[axis] - lo[axis]) axis = k;
-        const int mid = b + (e - b) / 2;
-        std::nth_element(order_.begin() + b, order_.begin() + mid, order_.begin() + e, [&](int x, int y) {
-            const double cx = centroids_[std::size_t(x)][std::size_t(axis)],
-                         cy = centroids_[std::size_t(y)][std::size_t(axis)];
-            return cx < cy || (cx == cy && x < y);
-        });
-        const int left = index + 1, right = index + 1 + int(countOf(std::size_t(mid - b)));
-        node.count = 0;
-        node.right = right;
-        if (e - b > 32768) {
-            tbb::parallel_invoke([&] { build(left, b, mid); }, [&] { build(right, mid, e); });
-        } else {
-            build(left, b, mid);
-            build(right, mid, e);
-        }
-        node.box = nodes_[std::size_t(left)].box;
-        node.box.extend(nodes_[std::size_t(right)].box);
-    }
-
-    std::vector<Box> boxes_;
-    std::vector<std::array<double, 3>> centroids_;
-    std::vector<int> order_;
-    std::vector<Node> nodes_;
-    std::map<std::size_t, std::size_t> counts_;
-};
-
 /// Calls \p found(i, j) (i < j) for every intersecting pair, from several threads;
 /// \p Reduce folds per-range results in a thread-count independent way.
 template <typename Value, typename Found, typename Join>
-Value reduceIntersectingPairs(const TriangleMesh& mesh, Value identity, Found found, Join join)
+Value reduceIntersectingPairs(const TriangleMesh& mesh, const TriangleBvh& bvh, Value identity, Found found, Join join)
 {
     const std::size_t n = mesh.triangles.size();
     std::vector<char> degenerate(n);
@@ -372,7 +226,6 @@ Value reduceIntersectingPairs(const TriangleMesh& mesh, Value identity, Found fo
                                                  mesh.vertices[std::size_t(t[2])]);
         }
     });
-    const TriangleBvh bvh(mesh);
     const std::vector<int>& order = bvh.order();
     // Walk the triangles in BVH order: neighbours in space are neighbours in memory.
     return tbb::parallel_deterministic_reduce(
@@ -396,8 +249,21 @@ Value reduceIntersectingPairs(const TriangleMesh& mesh, Value identity, Found fo
 std::size_t countSelfIntersections(const TriangleMesh& mesh)
 {
     return reduceIntersectingPairs(
-        mesh, std::size_t(0), [](std::size_t& count, int, int) { ++count; },
+        mesh, TriangleBvh(mesh), std::size_t(0), [](std::size_t& count, int, int) { ++count; },
         [](std::size_t a, std::size_t b) { return a + b; });
+}
+
+std::vector<std::pair<int, int>> sortedIntersectingPairs(const TriangleMesh& mesh, const TriangleBvh& bvh)
+{
+    using Pairs = std::vector<std::pair<int, int>>;
+    Pairs pairs = reduceIntersectingPairs(
+        mesh, bvh, Pairs(), [](Pairs& p, int i, int j) { p.emplace_back(i, j); },
+        [](Pairs a, const Pairs& b) {
+            a.insert(a.end(), b.begin(), b.end());
+            return a;
+        });
+    std::sort(pairs.begin(), pairs.end());
+    return pairs;
 }
 
 
@@ -439,15 +305,14 @@ double enclosedVolume(const TriangleMesh& mesh)
 std::vector<std::pair<int, int>> findSelfIntersections(const TriangleMesh& mesh)
 {
     checkIndices(mesh);
-    using Pairs = std::vector<std::pair<int, int>>;
-    Pairs pairs = reduceIntersectingPairs(
-        mesh, Pairs(), [](Pairs& p, int i, int j) { p.emplace_back(i, j); },
-        [](Pairs a, const Pairs& b) {
-            a.insert(a.end(), b.begin(), b.end());
-            return a;
-        });
-    std::sort(pairs.begin(), pairs.end());
-    return pairs;
+    return sortedIntersectingPairs(mesh, TriangleBvh(mesh));
+}
+
+std::vector<std::pair<int, int>> findSelfIntersections(const TriangleMesh& mesh, const TriangleBvh& bvh)
+{
+    if (&bvh.mesh() != &mesh) throw Error("mesh", "findSelfIntersections needs the tree of the mesh itself");
+    checkIndices(mesh);
+    return sortedIntersectingPairs(mesh, bvh);
 }
 
 MeshQuality computeMeshQuality(const TriangleMesh& mesh, const MeshQualityOptions& options)

@@ -16,6 +16,8 @@
 
 namespace myomesh {
 
+class TriangleBvh;
+
 struct MeshQuality {
     std::size_t vertices = 0, triangles = 0;
     double minAngleDeg = 0, maxAngleDeg = 0;
@@ -46,6 +48,10 @@ nlohmann::json qualityJson(const MeshQuality& quality);
 /// Pairs (i, j), i < j, sorted, of triangles that intersect other than in a shared vertex
 /// or edge (exact test; degenerate triangles are left out, they are counted separately).
 std::vector<std::pair<int, int>> findSelfIntersections(const TriangleMesh& mesh);
+
+/// The same with a tree of \p mesh built already (to share it with other queries; throws
+/// Error("mesh", ...) when it is another mesh's).
+std::vector<std::pair<int, int>> findSelfIntersections(const TriangleMesh& mesh, const TriangleBvh& bvh);
 
 /// Signed enclosed volume (divergence theorem; nm^3 for nm coordinates).
 double enclosedVolume(const TriangleMesh& mesh);

@@ -1,0 +1,32 @@
+#pragma once
+/// \file surface_departure.h
+/// How far the vertices of one mesh lie from the surface of another: what a remeshing
+/// (coarsening, smoothing) costs in shape, measured both ways between input and result.
+#include "mesh/triangle_bvh.h"
+#include "mesh/triangle_mesh.h"
+
+#include <cstddef>
+
+namespace myomesh {
+
+/// Distances in the units of the coordinates (nm).
+struct SurfaceDeparture {
+    std::size_t vertices = 0; ///< vertices measured
+    double mean = 0;
+    double p99 = 0; ///< 99th percentile: linear between the two nearest ranks (numpy's default)
+    double max = 0; ///< the one-sided Hausdorff distance from the vertices (points inside
+                    ///< the triangles of \p from may lie farther)
+};
+
+/// The distance from every vertex of \p from (its triangles are not used: a point set will
+/// do) to the nearest point of any triangle of \p to, exact point-triangle distances found
+/// with a TriangleBvh of \p to; parallel over the vertices, the same result for any number
+/// of threads. Throws Error("mesh", ...) when \p to has no triangles (and \p from has
+/// vertices), indices out of range, or non-finite coordinates.
+SurfaceDeparture surfaceDeparture(const TriangleMesh& from, const TriangleMesh& to);
+
+/// The same against the tree of a surface built already (beside other work, or once for
+/// several meshes); the surface is not checked again.
+SurfaceDeparture surfaceDeparture(const TriangleMesh& from, const TriangleBvh& to);
+
+} // namespace myomesh
