@@ -1,5 +1,8 @@
 // The command line contract (docs/cli.md): --version, --help, exit codes, error form,
 // --json fields, conversions, and nothing left behind by a failed run.
+#include "mesh/mesh_file.h"
+#include "mesh/shape_meshes.h"
+#include "mesh/surface_departure.h"
 #include "mrc_test_files.h"
 #include "test_support.h"
 
@@ -121,6 +124,30 @@ TEST(Cli, FailedRunLeavesNoOutputAndKeepsExistingFiles)
     r = runMyomesh("convert '" + mrc + "' '" + dir.file("out.unknown") + "'");
     EXPECT_EQ(r.exitCode, 1);
     EXPECT_FALSE(fileExists(dir.file("out.unknown")));
+}
+
+TEST(Cli, ImproveReportsItsDepartureFromTheInput)
+{
+    // The departure both ways, as surfaceDeparture gives it for the two files (written with
+    // round-trip digits), and the line on stderr.
+    ScratchDir dir;
+    myomesh::TriangleMesh sphere = myomesh::sphereMesh(myomesh::Vec3(0, 0, 0), 100, 4);
+    for (std::size_t i = 0; i < sphere.vertices.size(); ++i) sphere.vertices[i] *= 1.0 + 0.004 * double(i % 5);
+    myomesh::writeMesh(dir.file("in.off"), sphere);
+    CommandResult r = runMyomesh("improve '" + dir.file("in.off") + "' -o '" + dir.file("out.off") + "' --coarsen --json");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out)["departure_nm"];
+    const myomesh::TriangleMesh in = myomesh::readMesh(dir.file("in.off")), out = myomesh::readMesh(dir.file("out.off"));
+    const myomesh::SurfaceDeparture forward = myomesh::surfaceDeparture(in, out), back = myomesh::surfaceDeparture(out, in);
+    for (const auto& [key, d] : {std::pair{"input_to_result", forward}, std::pair{"result_to_input", back}}) {
+        EXPECT_GT(d.max, 0.1) << key;
+        EXPECT_NEAR(j[key]["mean"].get<double>(), d.mean, 1e-9 * d.max) << key;
+        EXPECT_NEAR(j[key]["p99"].get<double>(), d.p99, 1e-9 * d.max) << key;
+        EXPECT_NEAR(j[key]["max"].get<double>(), d.max, 1e-9 * d.max) << key;
+    }
+    r = runMyomesh("improve '" + dir.file("in.off") + "' -o '" + dir.file("out2.off") + "' --coarsen");
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_NE(r.err.find("departure: input to result mean "), std::string::npos) << r.err;
 }
 
 TEST(Cli, PhantomWritesTheFileContract)

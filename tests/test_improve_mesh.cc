@@ -5,6 +5,7 @@
 #include "core/error.h"
 #include "mesh/mesh_quality.h"
 #include "mesh/shape_meshes.h"
+#include "mesh/surface_departure.h"
 #include "test_support.h"
 
 #include <gtest/gtest.h>
@@ -517,6 +518,50 @@ TEST(ImproveMesh, CoarseningRemovesDenseFlatVertices)
     EXPECT_LT(maxRadialError(mesh, Vec3(0, 0, 0), 100), maxRadialError(input, Vec3(0, 0, 0), 100) + 0.1);
 }
 
+TEST(ImproveMesh, ReportsTheDepartureFromTheInput)
+{
+    // Both directions, over the input's vertices and the result's, as surfaceDeparture
+    // measures them on the two meshes; coarsening a jittered sphere moves the surface.
+    TriangleMesh input = jitteredSphere(4, 100, 0.1, 5);
+    input.vertices.emplace_back(500, 500, 500); // unused: not on the input's surface
+    TriangleMesh mesh = input;
+    ImproveOptions options;
+    options.coarsen = true;
+    const ImproveReport report = improveMesh(mesh, options);
+    input.vertices.pop_back();
+    const SurfaceDeparture in = surfaceDeparture(input, mesh), out = surfaceDeparture(mesh, input);
+    EXPECT_EQ(report.inputToResult.vertices, input.vertices.size());
+    EXPECT_EQ(report.resultToInput.vertices, mesh.vertices.size());
+    EXPECT_EQ(report.inputToResult.mean, in.mean);
+    EXPECT_EQ(report.inputToResult.p99, in.p99);
+    EXPECT_EQ(report.inputToResult.max, in.max);
+    EXPECT_EQ(report.resultToInput.mean, out.mean);
+    EXPECT_EQ(report.resultToInput.max, out.max);
+    EXPECT_GT(in.max, 0.05);
+    EXPECT_GT(out.max, 0.05);
+    EXPECT_LT(in.max, 5.0); // of a radius of 100 with edges of about 7
+    EXPECT_LT(out.max, 5.0);
+
+    // Without the guard (which otherwise lends its copy of the input) the same figures.
+    TriangleMesh unguarded = input;
+    unguarded.vertices.emplace_back(500, 500, 500);
+    ImproveOptions noGuard = options;
+    noGuard.repairSelfIntersections = false;
+    const ImproveReport other = improveMesh(unguarded, noGuard);
+    ASSERT_EQ(unguarded.triangles, mesh.triangles);
+    EXPECT_EQ(other.inputToResult.vertices, input.vertices.size());
+    EXPECT_EQ(other.inputToResult.mean, in.mean);
+    EXPECT_EQ(other.inputToResult.max, in.max);
+    EXPECT_EQ(other.resultToInput.mean, out.mean);
+
+    TriangleMesh unmeasured = input;
+    options.measureDeparture = false;
+    const ImproveReport none = improveMesh(unmeasured, options);
+    EXPECT_EQ(none.inputToResult.vertices, 0u);
+    EXPECT_EQ(none.resultToInput.max, 0.0);
+    EXPECT_EQ(unmeasured.triangles, mesh.triangles); // the measurement changes nothing
+}
+
 TEST(ImproveMesh, CoarseningKeepsCurvedRegions)
 {
     // Flatness threshold below the angle between neighbouring faces: nothing is flat.
@@ -572,6 +617,7 @@ TEST(ImproveMesh, RealTTubule)
     // that result is exactly the unguarded one.
     EXPECT_FALSE(report.checkedEachIteration);
     TriangleMesh unguarded = input;
+    unguarded.vertices.emplace_back(500, 500, 500);
     ImproveOptions off = options;
     off.repairSelfIntersections = false;
     improveMesh(unguarded, off);
@@ -606,6 +652,7 @@ TEST(ImproveMesh, NearbySheetsDoNotIntersect)
 
     // Without the guard the two balls are pushed into each other (the bug).
     TriangleMesh unguarded = input;
+    unguarded.vertices.emplace_back(500, 500, 500);
     ImproveOptions off = options;
     off.repairSelfIntersections = false;
     const ImproveReport bad = improveMesh(unguarded, off);

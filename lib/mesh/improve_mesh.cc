@@ -2,10 +2,12 @@
 
 #include "core/error.h"
 #include "mesh/mesh_quality.h"
+#include "mesh/triangle_bvh.h"
 
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 #include <tbb/parallel_reduce.h>
 
 #include <algorithm>
@@ -14,6 +16,7 @@
 #include <cmath>
 #include <future>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <string>
 #include <utility>
@@ -167,6 +170,26 @@ void validateSurface(const TriangleMesh& mesh, const std::string& subject)
                                  "repair the mesh before improving it");
 }
 
+/// \p mesh without the vertices no triangle uses (they are not on its surface), in order:
+/// the vertices the Improver starts from.
+TriangleMesh usedSurface(const TriangleMesh& mesh)
+{
+    TriangleMesh used;
+    std::vector<int> index(mesh.vertices.size(), -1);
+    for (const Triangle& t : mesh.triangles)
+        for (int v : t) index[std::size_t(v)] = 0;
+    for (std::size_t v = 0; v < index.size(); ++v)
+        if (index[v] == 0) index[v] = int(used.vertices.size()), used.vertices.push_back(mesh.vertices[v]);
+    used.triangles.reserve(mesh.triangles.size());
+    for (const Triangle& t : mesh.triangles)
+        used.triangles.push_back({index[std::size_t(t[0])], index[std::size_t(t[1])], index[std::size_t(t[2])]});
+    return used;
+}
+
+/// Whether the self-intersection guard's copy of the input (and its tree) serves the
+/// departure: without refinement it is the input's used surface.
+bool keepsInput(const ImproveOptions& o) { return o.measureDeparture && o.repairSelfIntersections && !o.refine; }
+
 // ---------------------------------------------------------------------------------------
 
 /// The working state: the half-edge mesh plus per-pass flat arrays for the parallel parts.
@@ -192,6 +215,13 @@ public:
 
     ImproveReport run();
     void output(TriangleMesh& mesh, bool withMarkers);
+    /// The input's surface and its tree, when the guard kept them for the departure
+    /// (keepsInput); null otherwise.
+    void takeInput(std::unique_ptr<TriangleMesh>& input, std::unique_ptr<TriangleBvh>& tree)
+    {
+        input = std::move(input_);
+        tree = std::move(inputTree_);
+    }
 
 private:
     /// The iterations and the final flip pass; \p guard: check (and repair) the
@@ -264,6 +294,9 @@ private:
     OpenMesh::VPropHandleT<Vec3> prev_; ///< positions before the current iteration
     HalfEdgeMesh good_;                 ///< the last state with few enough intersections
     std::size_t allowedIntersections_ = 0, intersections_ = 0;
+    // The input for the guard's count, on the heap: the tree points to it.
+    std::unique_ptr<TriangleMesh> input_;
+    std::unique_ptr<TriangleBvh> inputTree_;
     // Flat arrays: rings in CCW order, triangle (v, ring[i], ring[i+1]) is a face.
     std::vector<Vec3> pos_;
     std::vector<int> ringStart_, ring_;
@@ -946,11 +979,16 @@ ImproveReport Improver::run()
     if (o_.repairSelfIntersections) {
         buildRings();
         // The input's count is needed only at the end: it runs beside the iterations, whose
-        // topology passes leave all but one core idle.
-        TriangleMesh input;
-        input.vertices = pos_;
-        input.triangles.assign(faces_.begin(), faces_.end());
-        auto inputCount = std::async(std::launch::async, [&input] { return findSelfIntersections(input).size(); });
+        // topology passes leave all but one core idle. Its tree is kept for the departure.
+        input_ = std::make_unique<TriangleMesh>();
+        input_->vertices = pos_;
+        input_->triangles.assign(faces_.begin(), faces_.end());
+        auto inputCount = std::async(std::launch::async, [this] {
+            auto tree = std::make_unique<TriangleBvh>(*input_);
+            const std::size_t count = findSelfIntersections(*input_, *tree).size();
+            if (keepsInput(o_)) inputTree_ = std::move(tree); // else freed now, not after the iterations
+            return count;
+        });
         good_ = mesh_;
         // Optimistic first: checking after every iteration costs a quarter of the run, and
         // on most surfaces no iteration adds an intersection. Only when the end result has
@@ -960,6 +998,7 @@ ImproveReport Improver::run()
         iterate(report, false);
         const std::size_t found = intersectingPairs().size();
         allowedIntersections_ = intersections_ = inputCount.get();
+        if (!keepsInput(o_)) input_.reset(), inputTree_.reset();
         start.selfIntersectionsBefore = report.selfIntersectionsBefore = allowedIntersections_;
         if (found <= allowedIntersections_) {
             intersections_ = found;
@@ -1060,9 +1099,18 @@ ImproveReport improveMesh(TriangleMesh& mesh, const ImproveOptions& options)
     if (options.maxIterations < 0 || !(options.targetMinAngleDeg > 0) ||
         !(options.targetMaxAngleDeg > options.targetMinAngleDeg) || !(options.targetMaxAngleDeg < 180))
         throw Error(options.subject, "improve needs 0 < min angle < max angle < 180 degrees and iterations >= 0");
-    Improver improver(mesh, options);
-    ImproveReport report = improver.run();
-    improver.output(mesh, !mesh.markers.empty());
+    // The input's surface for the departure: the guard's, with the tree it built beside the
+    // iterations, or else a copy here.
+    std::unique_ptr<TriangleMesh> input;
+    std::unique_ptr<TriangleBvh> inputTree;
+    if (options.measureDeparture && !keepsInput(options)) input = std::make_unique<TriangleMesh>(usedSurface(mesh));
+    ImproveReport report;
+    { // the half-edge meshes are freed before the result's tree is built
+        Improver improver(mesh, options);
+        report = improver.run();
+        improver.output(mesh, !mesh.markers.empty());
+        if (!input) improver.takeInput(input, inputTree);
+    }
     if (options.checkSelfIntersections && options.repairSelfIntersections) {
         report.targetMet = report.targetMet && report.selfIntersections == 0; // checked by the guard
     } else if (options.checkSelfIntersections) {
@@ -1070,6 +1118,11 @@ ImproveReport improveMesh(TriangleMesh& mesh, const ImproveOptions& options)
         report.selfIntersections = findSelfIntersections(mesh).size();
         report.targetMet = report.targetMet && report.selfIntersections == 0;
         report.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
+    if (options.measureDeparture) {
+        if (!inputTree) inputTree = std::make_unique<TriangleBvh>(*input);
+        tbb::parallel_invoke([&] { report.inputToResult = surfaceDeparture(*input, mesh); },
+                             [&] { report.resultToInput = surfaceDeparture(mesh, *inputTree); });
     }
     return report;
 }

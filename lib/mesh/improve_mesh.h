@@ -5,6 +5,7 @@
 /// tensor, angle-improving edge flips that respect ridges, collapse of needle edges,
 /// optional coarsening of dense flat regions and refinement of long edges, and restoration
 /// of the enclosed volume after every pass. The result does not depend on the thread count.
+#include "mesh/surface_departure.h"
 #include "mesh/triangle_mesh.h"
 
 #include <cstddef>
@@ -56,6 +57,10 @@ struct ImproveOptions {
     /// iteration and the iterations stop. The result never has more self-intersecting
     /// pairs than the input. Costs one BVH check per iteration.
     bool repairSelfIntersections = true;
+    /// Measure how far the result departs from the input (ImproveReport::inputToResult and
+    /// resultToInput, surfaceDeparture both ways). Two BVHs and a nearest-point query per
+    /// vertex of each mesh.
+    bool measureDeparture = true;
 
     std::string subject = "mesh"; ///< named in error messages (the file name)
 };
@@ -79,6 +84,9 @@ struct ImproveReport {
     /// The iterations were redone, each checked for self-intersections, because the
     /// unchecked run ended with more than the input had.
     bool checkedEachIteration = false;
+    /// From the input's vertices to the result's surface, and from the result's vertices to
+    /// the input's surface (nm; when measureDeparture). Not in \c seconds.
+    SurfaceDeparture inputToResult, resultToInput;
     double seconds = 0;
     bool targetMet = false; ///< every angle within [targetMinAngleDeg, targetMaxAngleDeg], no self-intersections
 };

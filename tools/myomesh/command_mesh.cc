@@ -103,6 +103,11 @@ void runSurface(const SurfaceArgs& a, const CommonFlags& flags)
     }
 }
 
+nlohmann::json departureJson(const SurfaceDeparture& d)
+{
+    return {{"mean", d.mean}, {"p99", d.p99}, {"max", d.max}};
+}
+
 struct ImproveArgs {
     std::string input, output, name;
     ImproveOptions options;
@@ -160,12 +165,19 @@ void runImprove(ImproveArgs a, const CommonFlags& flags)
     j["checked_each_iteration"] = report.checkedEachIteration;
     j["target_met"] = report.targetMet;
     j["volume_change"] = before.volume != 0.0 ? after.volume / before.volume - 1.0 : 0.0;
+    j["departure_nm"] = {{"input_to_result", departureJson(report.inputToResult)},
+                         {"result_to_input", departureJson(report.resultToInput)}};
     j["vertices_per_second"] = report.seconds > 0.0 ? double(before.vertices) * report.iterations / report.seconds : 0.0;
     j["seconds"] = secondsSince(start);
     if (flags.json) printJson(j);
     else if (!isQuiet()) {
         printQualityText(before, "before: ");
         printQualityText(after, "after:  ");
+        const SurfaceDeparture &in = report.inputToResult, &out = report.resultToInput;
+        std::fprintf(stderr,
+                     "departure: input to result mean %.2f nm, p99 %.2f, max %.2f; "
+                     "result to input mean %.2f nm, p99 %.2f, max %.2f\n",
+                     in.mean, in.p99, in.max, out.mean, out.p99, out.max);
         std::cerr << "wrote " << a.output << (report.targetMet ? "" : " (the angle target was not met)") << "\n";
     }
 }
