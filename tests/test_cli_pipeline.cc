@@ -217,6 +217,11 @@ TEST(CliRun, LmNetworkPresetOnThePhantom)
     EXPECT_NEAR(j["against_truth"]["ttubule"]["mesh_vs_truth_percent"].get<double>(), 0.0, 2.0);
     EXPECT_GT(j["network"]["branches"].get<int>(), 10);
     EXPECT_GT(j["tetrahedral"]["tetrahedra"].get<int>(), 1000);
+    // Coarsening to 150 nm edges: each collapse departs at most 15 nm from the faces it
+    // replaces; together well under half of a 59 nm voxel.
+    const json& departure = j["surfaces"]["ttubule"]["departure_from_isosurface_nm"];
+    EXPECT_LT(departure["mean"].get<double>(), 5.0);
+    EXPECT_LT(departure["max"].get<double>(), 25.0);
     // Fig. 4H: the tubes (surface 1, region 2) are empty; only the bounding region is meshed.
     ASSERT_EQ(j["tetrahedral"]["regions"].size(), 1u);
     EXPECT_EQ(j["tetrahedral"]["regions"][0]["id"], 1);

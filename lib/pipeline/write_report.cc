@@ -119,6 +119,9 @@ json pipelineKeyNumbers(const json& manifest, const std::string& runDir)
             json entry{{"volume_nm3", q["volume"]}, {"area_nm2", q["area"]}, {"stage", stage["name"]},
                        {"min_angle_deg", q["min_angle_deg"]}, {"max_angle_deg", q["max_angle_deg"]},
                        {"triangles", q["triangles"]}, {"genus", q["genus"]}};
+            // What the quality improvement (and coarsening) cost in shape.
+            if (command == "improve" && r.contains("departure_nm"))
+                entry["departure_from_isosurface_nm"] = r["departure_nm"]["input_to_result"];
             surface[name] = entry; // improve comes after surface, so the improved mesh wins
             if (name.find("jsr") != std::string::npos && q["area"].get<double>() > 0.0)
                 thickness["mesh_2V_over_A_nm"] = 2.0 * q["volume"].get<double>() / q["area"].get<double>();
@@ -254,7 +257,8 @@ std::string writePipelineReport(const json& manifest, const std::string& runDir)
                << " %)\n\n";
     }
     if (!k["voxel_volumes_nm3"].empty() || !k["surfaces"].empty()) {
-        md << "## Volumes (section 4.1)\n\n| object | voxel volume (nm³) | surface volume (nm³) | surface area (nm²) | triangles | angles (deg) | genus |\n|---|---|---|---|---|---|---|\n";
+        md << "## Volumes (section 4.1)\n\n| object | voxel volume (nm³) | surface volume (nm³) | surface area (nm²) | triangles | angles (deg) | genus | "
+              "departure from the isosurface, mean / max (nm) |\n|---|---|---|---|---|---|---|---|\n";
         json names = json::object();
         for (const auto& [n, v] : k["voxel_volumes_nm3"].items()) names[n] = true;
         for (const auto& [n, v] : k["surfaces"].items()) names[n] = true;
@@ -263,9 +267,14 @@ std::string writePipelineReport(const json& manifest, const std::string& runDir)
             if (k["surfaces"].contains(n)) {
                 const json& s = k["surfaces"][n];
                 md << fmt(s["volume_nm3"].get<double>(), 6) << " | " << fmt(s["area_nm2"].get<double>(), 6) << " | " << s["triangles"] << " | "
-                   << fmt(s["min_angle_deg"].get<double>(), 3) << " to " << fmt(s["max_angle_deg"].get<double>(), 3) << " | " << s["genus"] << " |\n";
+                   << fmt(s["min_angle_deg"].get<double>(), 3) << " to " << fmt(s["max_angle_deg"].get<double>(), 3) << " | " << s["genus"] << " | ";
+                if (s.contains("departure_from_isosurface_nm"))
+                    md << fmt(s["departure_from_isosurface_nm"]["mean"].get<double>(), 3) << " / "
+                       << fmt(s["departure_from_isosurface_nm"]["max"].get<double>(), 3) << " |\n";
+                else
+                    md << "– |\n";
             } else {
-                md << "– | – | – | – | – |\n";
+                md << "– | – | – | – | – | – |\n";
             }
         }
         md << "\n";
