@@ -243,7 +243,7 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
             stage("surface", "surface", {"network_density.vdb"}, "network_surface.off", {{"name", "ttubule"}}),
             // Coarsening to edges of up to 150 nm where the surface bends by at most 25 degrees
             // (each collapse departs at most 15 nm from the faces it replaces) cuts the paper-sized
-            // network's triangles 4.2x and halves TetGen's time: volume -6e-5, area +0.75 %, mean
+            // network's triangles 4.2x and TetGen's time by a third: volume -6e-5, area +0.75 %, mean
             // departure from the isosurface 2.2 nm, largest 16 nm, a quarter of a 59 nm voxel.
             // With 100 nm: 2.8x, area +0.37 %, largest departure 10 nm (docs/pipeline.md).
             stage("improve", "improve", {"network_surface.off"}, "network.off",
