@@ -30,15 +30,7 @@ namespace {
 
 constexpr std::size_t kGrain = 4096; // fixed grain: deterministic reductions
 
-void checkIndices(const TriangleMesh& mesh)
-{
-    const long long nv = static_cast<long long>(mesh.vertices.size());
-    for (std::size_t i = 0; i < mesh.triangles.size(); ++i)
-        for (int v : mesh.triangles[i])
-            if (v < 0 || v >= nv)
-                throw Error("mesh", "triangle " + std::to_string(i) + " has vertex index " + std::to_string(v) +
-                                        " out of range [0, " + std::to_string(nv) + ")");
-}
+void checkIndices(const TriangleMesh& mesh) { checkTriangleIndices(mesh, "mesh"); }
 
 /// The corner angle at \p a of triangle (a, b, c), in degrees; atan2 of the cross and dot
 /// products stays accurate near 0 and 180 degrees, where acos does not.

@@ -32,12 +32,7 @@ SurfaceDeparture surfaceDeparture(const TriangleMesh& from, const TriangleMesh& 
     if (from.vertices.empty()) return {};
     if (to.triangles.empty()) throw Error("mesh", "no triangles to measure the departure from");
     checkFinite(to);
-    const long long nv = static_cast<long long>(to.vertices.size());
-    for (std::size_t i = 0; i < to.triangles.size(); ++i)
-        for (int v : to.triangles[i])
-            if (v < 0 || v >= nv)
-                throw Error("mesh", "triangle " + std::to_string(i) + " has vertex index " + std::to_string(v) +
-                                        " out of range [0, " + std::to_string(nv) + ")");
+    checkTriangleIndices(to, "mesh");
     return surfaceDeparture(from, TriangleBvh(to));
 }
 

@@ -1,6 +1,18 @@
 #include "mesh/triangle_mesh.h"
 
+#include "core/error.h"
+
 namespace myomesh {
+
+void checkTriangleIndices(const TriangleMesh& mesh, const std::string& subject)
+{
+    const long long nv = static_cast<long long>(mesh.vertices.size());
+    for (std::size_t i = 0; i < mesh.triangles.size(); ++i)
+        for (int v : mesh.triangles[i])
+            if (v < 0 || v >= nv)
+                throw Error(subject, "triangle " + std::to_string(i) + " has vertex index " + std::to_string(v) +
+                                         " out of range [0, " + std::to_string(nv) + ")");
+}
 
 void appendMesh(TriangleMesh& mesh, const TriangleMesh& other)
 {

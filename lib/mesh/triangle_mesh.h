@@ -32,4 +32,7 @@ struct TriangleMesh {
 /// result has them, with 0 for the triangles of the side that had none.
 void appendMesh(TriangleMesh& mesh, const TriangleMesh& other);
 
+/// Throws Error(\p subject) naming the first triangle with a vertex index out of range.
+void checkTriangleIndices(const TriangleMesh& mesh, const std::string& subject = "mesh");
+
 } // namespace myomesh
