@@ -27,6 +27,15 @@ struct Box {
     std::size_t index(int i, int j, int k) const { return (std::size_t(k) * ny + j) * nx + i; }
 };
 
+/// Whether voxel (i, j, k) has a 6-neighbour m in the box where \p where(m) holds.
+template <typename Where>
+bool hasNeighbourWhere(const Box& b, int i, int j, int k, Where&& where)
+{
+    const std::size_t m = b.index(i, j, k), sy = std::size_t(b.nx), sz = sy * b.ny;
+    return (i > 0 && where(m - 1)) || (i + 1 < b.nx && where(m + 1)) || (j > 0 && where(m - sy)) ||
+        (j + 1 < b.ny && where(m + sy)) || (k > 0 && where(m - sz)) || (k + 1 < b.nz && where(m + sz));
+}
+
 /// 6-connected (L1) distance in voxels from the voxels where \p from is set, up to \p maxDistance
 /// (255 beyond).
 std::vector<std::uint8_t> distanceFrom(const Box& b, const std::vector<std::uint8_t>& from, int maxDistance)
@@ -59,16 +68,12 @@ std::vector<std::uint8_t> distanceFrom(const Box& b, const std::vector<std::uint
 /// box where it is not, up to \p maxDepth (255 deeper); 0 outside.
 std::vector<std::uint8_t> depthWithin(const Box& b, const std::vector<std::uint8_t>& inside, int maxDepth)
 {
-    const std::size_t sy = std::size_t(b.nx), sz = sy * b.ny;
     std::vector<std::uint8_t> surface(b.size(), 0);
     for (int k = 0; k < b.nz; ++k)
         for (int j = 0; j < b.ny; ++j)
             for (int i = 0; i < b.nx; ++i) {
                 const std::size_t m = b.index(i, j, k);
-                if (!inside[m]) continue;
-                surface[m] = (i > 0 && !inside[m - 1]) || (i + 1 < b.nx && !inside[m + 1]) ||
-                    (j > 0 && !inside[m - sy]) || (j + 1 < b.ny && !inside[m + sy]) || (k > 0 && !inside[m - sz]) ||
-                    (k + 1 < b.nz && !inside[m + sz]);
+                if (inside[m]) surface[m] = hasNeighbourWhere(b, i, j, k, [&](std::size_t q) { return !inside[q]; });
             }
     // Distance from the surface layer, within the set, plus one.
     std::vector<std::uint8_t> d = distanceFrom(b, surface, maxDepth - 1);
@@ -350,18 +355,13 @@ private:
         const double current = cls == 1 ? tt : jsr;
         // Interface voxels of the current labelling (the parabola's window).
         std::vector<std::uint8_t> lab = labelsFor(tt, jsr);
-        const std::size_t sx = 1, sy = std::size_t(box_.nx), sz = sy * box_.ny;
         std::uint64_t interface = 0;
         for (int k = 0; k < box_.nz; ++k)
             for (int j = 0; j < box_.ny; ++j)
-                for (int i = 0; i < box_.nx; ++i) {
-                    const std::size_t m = box_.index(i, j, k);
-                    if (lab[m] != cls) continue;
-                    const bool edge = (i > 0 && lab[m - sx] != cls) || (i + 1 < box_.nx && lab[m + sx] != cls) ||
-                        (j > 0 && lab[m - sy] != cls) || (j + 1 < box_.ny && lab[m + sy] != cls) ||
-                        (k > 0 && lab[m - sz] != cls) || (k + 1 < box_.nz && lab[m + sz] != cls);
-                    interface += edge;
-                }
+                for (int i = 0; i < box_.nx; ++i)
+                    if (lab[box_.index(i, j, k)] == cls)
+                        interface += hasNeighbourWhere(box_, i, j, k, [&](std::size_t q) { return lab[q] != cls; });
+        const std::size_t sy = std::size_t(box_.nx), sz = sy * box_.ny;
         // The reference labelling at the range's low end, and the candidates in intensity order.
         if (hi > lo) lab = cls == 1 ? labelsFor(lo, jsr) : labelsFor(tt, lo);
         std::vector<std::size_t> candidates;
