@@ -9,6 +9,7 @@
 #include "test_support.h"
 
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 #include <nlohmann/json.hpp>
 
 #include <chrono>
@@ -269,6 +270,81 @@ TEST(Tetmesh, SliverSmoothingMovesOnlyInteriorVertices)
     EXPECT_EQ(one.points[3], Vec3(0.5, 0.5, 0.01));
 }
 
+TEST(Tetmesh, ReportIsTheSameForAnyThreadCount)
+{
+    // 20^3 jittered cubes of 6 tetrahedra each (48000: several of the report's blocks), two regions.
+    TetMesh mesh;
+    const int n = 20;
+    auto id = [&](int x, int y, int z) { return (z * (n + 1) + y) * (n + 1) + x; };
+    std::uint32_t state = 12345;
+    auto jitter = [&] { state = state * 1664525u + 1013904223u; return 0.3 * (double(state >> 8) / double(1u << 24) - 0.5); };
+    for (int z = 0; z <= n; ++z)
+        for (int y = 0; y <= n; ++y)
+            for (int x = 0; x <= n; ++x) mesh.points.push_back(Vec3(x + jitter(), y + jitter(), z + jitter()));
+    const int cube[6][4] = {{0, 1, 3, 7}, {0, 1, 5, 7}, {0, 2, 3, 7}, {0, 2, 6, 7}, {0, 4, 5, 7}, {0, 4, 6, 7}};
+    for (int z = 0; z < n; ++z)
+        for (int y = 0; y < n; ++y)
+            for (int x = 0; x < n; ++x) {
+                int c[8];
+                for (int k = 0; k < 8; ++k) c[k] = id(x + (k & 1), y + ((k >> 1) & 1), z + ((k >> 2) & 1));
+                for (const auto& t : cube) {
+                    Tetrahedron tet{c[t[0]], c[t[1]], c[t[2]], c[t[3]]};
+                    if (tetrahedronVolume(mesh.points[tet[0]], mesh.points[tet[1]], mesh.points[tet[2]], mesh.points[tet[3]]) < 0)
+                        std::swap(tet[2], tet[3]);
+                    mesh.tetrahedra.push_back(tet);
+                    mesh.regions.push_back(x < n / 2 ? 1 : 2);
+                }
+            }
+    const TetMeshReport all = computeTetMeshReport(mesh);
+    TetMeshReport one;
+    {
+        tbb::global_control single(tbb::global_control::max_allowed_parallelism, 1);
+        one = computeTetMeshReport(mesh);
+    }
+    EXPECT_EQ(all.volume, one.volume);
+    EXPECT_EQ(all.minDihedralDeg, one.minDihedralDeg);
+    EXPECT_EQ(all.maxDihedralDeg, one.maxDihedralDeg);
+    EXPECT_EQ(all.dihedralHistogram, one.dihedralHistogram);
+    ASSERT_EQ(all.regions.size(), 2u);
+    ASSERT_EQ(one.regions.size(), 2u);
+    for (int r = 0; r < 2; ++r) {
+        EXPECT_EQ(all.regions[r].tetrahedra, one.regions[r].tetrahedra);
+        EXPECT_EQ(all.regions[r].volume, one.regions[r].volume);
+    }
+    // Against a direct pass: the jittered cube tiles its hull, half of it in each region.
+    std::vector<std::size_t> histogram(180, 0);
+    double lo = 180, hi = 0, volume = 0;
+    for (const Tetrahedron& t : mesh.tetrahedra) {
+        volume += tetrahedronVolume(mesh.points[t[0]], mesh.points[t[1]], mesh.points[t[2]], mesh.points[t[3]]);
+        for (double a : dihedralAngles(mesh.points[t[0]], mesh.points[t[1]], mesh.points[t[2]], mesh.points[t[3]])) {
+            const double deg = a * (180.0 / M_PI);
+            lo = std::min(lo, deg);
+            hi = std::max(hi, deg);
+            ++histogram[std::min<std::size_t>(179, static_cast<std::size_t>(deg))];
+        }
+    }
+    EXPECT_EQ(all.tetrahedra, 6u * n * n * n);
+    EXPECT_EQ(all.regions[0].tetrahedra, all.regions[1].tetrahedra);
+    EXPECT_EQ(all.minDihedralDeg, lo);
+    EXPECT_EQ(all.maxDihedralDeg, hi);
+    EXPECT_EQ(all.dihedralHistogram, histogram);
+    EXPECT_NEAR(all.volume, volume, 1e-9 * volume);
+    EXPECT_NEAR(all.regions[0].volume + all.regions[1].volume, volume, 1e-9 * volume);
+    // The sliver scan finds the same tetrahedra either way.
+    TetMesh a = mesh, b = mesh;
+    const SliverSmoothing sa = improveSmallDihedrals(a, 25.0);
+    SliverSmoothing sb;
+    {
+        tbb::global_control single(tbb::global_control::max_allowed_parallelism, 1);
+        sb = improveSmallDihedrals(b, 25.0);
+    }
+    EXPECT_GT(sa.below, 0u);
+    EXPECT_EQ(sa.below, sb.below);
+    EXPECT_EQ(sa.moved, sb.moved);
+    EXPECT_EQ(sa.remaining, sb.remaining);
+    EXPECT_EQ(a.points, b.points);
+}
+
 TEST(Tetmesh, HoleVersusRegionAndNesting)
 {
     // A cell (sphere) with a T-tubule (torus) inside, in the bound: the lumen meshed as its
@@ -448,13 +524,31 @@ TEST(TetmeshErrors, CrossingSurfaces)
     expectError(o, "a.off", "crosses b.off");
 }
 
+TEST(TetmeshErrors, CrossingsFoundBesideTetgenStopIt)
+{
+    // The crossing test runs while TetGen does; its error ends TetGen (here one that would
+    // never finish) and is the error reported.
+    TetrahedralizeOptions o;
+    o.surfaces.push_back(surface(sphereMesh({0, 0, 0}, 1000, 2), "a.off"));
+    o.surfaces.push_back(surface(sphereMesh({1200, 0, 0}, 1000, 2), "b.off"));
+    o.childFault = ChildFault::Hang;
+    o.timeLimitSeconds = 30; // were TetGen left running, the error would be the time limit's
+    expectError(o, "a.off", "crosses b.off");
+    TetMeshReport report;
+    o.surfaces[1] = surface(sphereMesh({3000, 0, 0}, 1000, 2), "b.off");
+    o.childFault = ChildFault::None;
+    o.timeLimitSeconds = 0;
+    EXPECT_GT(tetrahedralizeSurfaces(o, &report).tetrahedra.size(), 0u);
+}
+
 TEST(TetmeshErrors, BoundTooSmall)
 {
     TetrahedralizeOptions o;
     o.surfaces.push_back(surface(boxMesh({0, 0, 0}, {1000, 1000, 1000}), "box.off"));
     o.boundFactor = 1.01; // the icosphere's flat faces cut the box corners
     o.boundSubdivisions = 1;
-    expectError(o, "box.off", "bounding sphere");
+    // The corners outside fail the nesting first; the crossing is what is reported.
+    expectError(o, "box.off", "crosses the bounding sphere");
     o.boundFactor = 0.5;
     expectError(o, "--bound-sphere", "greater than 1");
 }

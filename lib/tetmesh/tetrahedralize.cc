@@ -4,6 +4,7 @@
 #include "mesh/mesh_quality.h"
 #include "mesh/shape_meshes.h"
 
+#include <tbb/parallel_for.h>
 #include <tetgen.h>
 
 #include <fcntl.h>
@@ -15,6 +16,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -67,6 +69,16 @@ std::array<double, 6> dihedralAngles(const Vec3& a, const Vec3& b, const Vec3& c
     return angles;
 }
 
+namespace {
+
+/// Fixed blocks of tetrahedra for the parallel scans: their partial results are combined
+/// in block order, so sums are the same for any thread count.
+constexpr std::size_t kTetBlock = 1 << 14;
+
+std::size_t tetBlocks(const TetMesh& mesh) { return (mesh.tetrahedra.size() + kTetBlock - 1) / kTetBlock; }
+
+} // namespace
+
 TetMeshReport computeTetMeshReport(const TetMesh& mesh)
 {
     TetMeshReport r;
@@ -76,23 +88,45 @@ TetMeshReport computeTetMeshReport(const TetMesh& mesh)
     r.dihedralHistogram.assign(180, 0);
     r.minDihedralDeg = r.tetrahedra ? 180.0 : 0.0;
     r.maxDihedralDeg = 0.0;
-    std::map<int, TetRegionReport> regions;
+    struct Partial {
+        double volume = 0, minDeg = 180, maxDeg = 0;
+        std::array<std::size_t, 180> histogram{};
+        std::map<int, TetRegionReport> regions;
+    };
+    std::vector<Partial> partials(tetBlocks(mesh));
     const double toDeg = 180.0 / M_PI;
-    for (std::size_t t = 0; t < mesh.tetrahedra.size(); ++t) {
-        const Tetrahedron& tet = mesh.tetrahedra[t];
-        const Vec3 &a = mesh.points[tet[0]], &b = mesh.points[tet[1]], &c = mesh.points[tet[2]], &d = mesh.points[tet[3]];
-        const double volume = tetrahedronVolume(a, b, c, d);
-        const int id = t < mesh.regions.size() ? mesh.regions[t] : 0;
-        TetRegionReport& region = regions[id];
-        region.id = id;
-        ++region.tetrahedra;
-        region.volume += volume;
-        r.volume += volume;
-        for (double angle : dihedralAngles(a, b, c, d)) {
-            const double deg = angle * toDeg;
-            r.minDihedralDeg = std::min(r.minDihedralDeg, deg);
-            r.maxDihedralDeg = std::max(r.maxDihedralDeg, deg);
-            ++r.dihedralHistogram[std::min<std::size_t>(179, static_cast<std::size_t>(std::max(0.0, deg)))];
+    tbb::parallel_for(std::size_t(0), partials.size(), [&](std::size_t b) {
+        Partial& p = partials[b];
+        const std::size_t end = std::min(mesh.tetrahedra.size(), (b + 1) * kTetBlock);
+        for (std::size_t t = b * kTetBlock; t < end; ++t) {
+            const Tetrahedron& tet = mesh.tetrahedra[t];
+            const Vec3 &a = mesh.points[tet[0]], &bb = mesh.points[tet[1]], &c = mesh.points[tet[2]], &d = mesh.points[tet[3]];
+            const double volume = tetrahedronVolume(a, bb, c, d);
+            const int id = t < mesh.regions.size() ? mesh.regions[t] : 0;
+            TetRegionReport& region = p.regions[id];
+            region.id = id;
+            ++region.tetrahedra;
+            region.volume += volume;
+            p.volume += volume;
+            for (double angle : dihedralAngles(a, bb, c, d)) {
+                const double deg = angle * toDeg;
+                p.minDeg = std::min(p.minDeg, deg);
+                p.maxDeg = std::max(p.maxDeg, deg);
+                ++p.histogram[std::min<std::size_t>(179, static_cast<std::size_t>(std::max(0.0, deg)))];
+            }
+        }
+    });
+    std::map<int, TetRegionReport> regions;
+    for (const Partial& p : partials) {
+        r.volume += p.volume;
+        r.minDihedralDeg = std::min(r.minDihedralDeg, p.minDeg);
+        r.maxDihedralDeg = std::max(r.maxDihedralDeg, p.maxDeg);
+        for (std::size_t k = 0; k < 180; ++k) r.dihedralHistogram[k] += p.histogram[k];
+        for (const auto& [id, part] : p.regions) {
+            TetRegionReport& region = regions[id];
+            region.id = id;
+            region.tetrahedra += part.tetrahedra;
+            region.volume += part.volume;
         }
     }
     for (const auto& [id, region] : regions) r.regions.push_back(region);
@@ -211,14 +245,21 @@ SliverSmoothing improveSmallDihedrals(TetMesh& mesh, double targetDeg)
     const auto start = std::chrono::steady_clock::now();
     SliverSmoothing result;
     if (targetDeg <= 0 || mesh.tetrahedra.empty()) return result;
+    // The tetrahedra below the target, in order, and the largest angle: in parallel by blocks.
+    std::vector<std::vector<int>> badIn(tetBlocks(mesh));
+    std::vector<double> maxIn(badIn.size(), 0.0);
+    tbb::parallel_for(std::size_t(0), badIn.size(), [&](std::size_t b) {
+        const std::size_t end = std::min(mesh.tetrahedra.size(), (b + 1) * kTetBlock);
+        for (std::size_t t = b * kTetBlock; t < end; ++t) {
+            const Tetrahedron& q = mesh.tetrahedra[t];
+            const auto angles = dihedralAngles(mesh.points[q[0]], mesh.points[q[1]], mesh.points[q[2]], mesh.points[q[3]]);
+            maxIn[b] = std::max(maxIn[b], *std::max_element(angles.begin(), angles.end()) * (180.0 / M_PI));
+            if (*std::min_element(angles.begin(), angles.end()) * (180.0 / M_PI) < targetDeg) badIn[b].push_back(static_cast<int>(t));
+        }
+    });
     std::vector<int> bad;
-    double meshMaxDeg = 0; // no move makes an angle larger than the mesh's largest
-    for (std::size_t t = 0; t < mesh.tetrahedra.size(); ++t) {
-        const Tetrahedron& q = mesh.tetrahedra[t];
-        const auto angles = dihedralAngles(mesh.points[q[0]], mesh.points[q[1]], mesh.points[q[2]], mesh.points[q[3]]);
-        meshMaxDeg = std::max(meshMaxDeg, *std::max_element(angles.begin(), angles.end()) * (180.0 / M_PI));
-        if (*std::min_element(angles.begin(), angles.end()) * (180.0 / M_PI) < targetDeg) bad.push_back(static_cast<int>(t));
-    }
+    for (const std::vector<int>& part : badIn) bad.insert(bad.end(), part.begin(), part.end());
+    const double meshMaxDeg = *std::max_element(maxIn.begin(), maxIn.end()); // no move makes an angle larger than the mesh's largest
     result.below = bad.size();
     if (bad.empty()) {
         result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -431,7 +472,37 @@ void boundingBox(const std::vector<TetSurface>& surfaces, Vec3& lo, Vec3& hi)
 
 } // namespace
 
-TetgenPlc buildTetgenPlc(const TetrahedralizeOptions& options)
+void checkTetgenPlcCrossings(const TetgenPlc& plc, const TetrahedralizeOptions& options)
+{
+    // Self-intersections and crossings in one pass over all surfaces together.
+    const std::size_t n = options.surfaces.size();
+    const TriangleMesh all{plc.points, plc.facets, {}};
+    std::vector<int> firstTriangle; // of each surface (the bound last): facets come surface by surface
+    for (std::size_t t = 0; t < plc.facetSurface.size(); ++t)
+        if (t == 0 || plc.facetSurface[t] != plc.facetSurface[t - 1]) firstTriangle.push_back(static_cast<int>(t));
+    auto owner = [&](int t) { return static_cast<std::size_t>(plc.facetSurface[t]); };
+    auto first = [&](std::size_t surface) {
+        return *std::find_if(firstTriangle.begin(), firstTriangle.end(), [&](int t) { return owner(t) == surface; });
+    };
+    const std::vector<std::pair<int, int>> hits = findSelfIntersections(all);
+    if (hits.empty()) return;
+    std::map<std::pair<std::size_t, std::size_t>, std::vector<std::pair<int, int>>> bySurfaces;
+    for (auto [a, b] : hits) {
+        std::size_t sa = owner(a), sb = owner(b);
+        int ta = a - first(sa), tb = b - first(sb);
+        if (sa > sb) { std::swap(sa, sb); std::swap(ta, tb); }
+        bySurfaces[{sa, sb}].emplace_back(ta, tb);
+    }
+    const auto& [surfaces, pairs] = *bySurfaces.begin();
+    const std::string count = std::to_string(pairs.size()) + " intersecting pairs of triangles: " + listPairs(pairs);
+    if (surfaces.first == surfaces.second)
+        throw Error(surfaceName(options, surfaces.first), "the surface intersects itself, " + count);
+    if (surfaces.second == n)
+        throw Error(surfaceName(options, surfaces.first), "crosses the " + surfaceName(options, n) + " (enlarge the bound), " + count);
+    throw Error(surfaceName(options, surfaces.first), "crosses " + surfaceName(options, surfaces.second) + " (triangles of the first, then the second), " + count);
+}
+
+TetgenPlc buildTetgenPlc(const TetrahedralizeOptions& options, bool checkCrossings)
 {
     if (options.surfaces.empty()) throw Error(options.subject, "no input surfaces");
     const std::size_t n = options.surfaces.size();
@@ -461,55 +532,7 @@ TetgenPlc buildTetgenPlc(const TetrahedralizeOptions& options)
         meshes.push_back(&boundMesh);
     }
 
-    // Self-intersections and crossings in one pass over all surfaces together.
-    TriangleMesh all;
-    std::vector<int> firstTriangle{0};
-    for (const TriangleMesh* m : meshes) {
-        TriangleMesh plain{m->vertices, m->triangles, {}};
-        appendMesh(all, plain);
-        firstTriangle.push_back(static_cast<int>(all.triangles.size()));
-    }
-    auto owner = [&](int t) { return static_cast<std::size_t>(std::upper_bound(firstTriangle.begin(), firstTriangle.end(), t) - firstTriangle.begin() - 1); };
-    const std::vector<std::pair<int, int>> hits = findSelfIntersections(all);
-    if (!hits.empty()) {
-        std::map<std::pair<std::size_t, std::size_t>, std::vector<std::pair<int, int>>> bySurfaces;
-        for (auto [a, b] : hits) {
-            std::size_t sa = owner(a), sb = owner(b);
-            int ta = a - firstTriangle[sa], tb = b - firstTriangle[sb];
-            if (sa > sb) { std::swap(sa, sb); std::swap(ta, tb); }
-            bySurfaces[{sa, sb}].emplace_back(ta, tb);
-        }
-        const auto& [surfaces, pairs] = *bySurfaces.begin();
-        const std::string count = std::to_string(pairs.size()) + " intersecting pairs of triangles: " + listPairs(pairs);
-        if (surfaces.first == surfaces.second)
-            throw Error(surfaceName(options, surfaces.first), "the surface intersects itself, " + count);
-        if (surfaces.second == n)
-            throw Error(surfaceName(options, surfaces.first), "crosses the " + surfaceName(options, n) + " (enlarge the bound), " + count);
-        throw Error(surfaceName(options, surfaces.first), "crosses " + surfaceName(options, surfaces.second) + " (triangles of the first, then the second), " + count);
-    }
-
-    // Nesting: without crossings, a surface is inside another when one of its vertices is.
-    std::vector<double> volumes(meshes.size());
-    for (std::size_t i = 0; i < meshes.size(); ++i) volumes[i] = std::abs(enclosedVolume(*meshes[i]));
-    std::vector<int> parent(n, -1);
-    for (std::size_t i = 0; i < n; ++i) {
-        const Vec3& probe = meshes[i]->vertices[meshes[i]->triangles[0][0]];
-        for (std::size_t j = 0; j < n; ++j) {
-            if (j == i || std::abs(windingNumber(*meshes[j], probe)) < 0.5) continue;
-            if (parent[i] < 0 || volumes[j] < volumes[parent[i]]) parent[i] = static_cast<int>(j);
-        }
-        if (!boundMesh.empty() && std::abs(windingNumber(boundMesh, probe)) < 0.5)
-            throw Error(surfaceName(options, i), "lies outside the " + surfaceName(options, n) + " (enlarge the bound)");
-    }
-
     TetgenPlc plc;
-    plc.parent = parent;
-    auto childrenOf = [&](int p) {
-        std::vector<const TriangleMesh*> c;
-        for (std::size_t i = 0; i < n; ++i)
-            if (parent[i] == p) c.push_back(meshes[i]);
-        return c;
-    };
     for (std::size_t i = 0; i < meshes.size(); ++i) {
         const bool isBound = i == n;
         const TriangleMesh& m = *meshes[i];
@@ -529,14 +552,45 @@ TetgenPlc buildTetgenPlc(const TetrahedralizeOptions& options)
             plc.facetMarkers.push_back(marker);
             plc.facetSurface.push_back(static_cast<int>(i));
         }
-        const Vec3 seed = seedInside(m, childrenOf(isBound ? -1 : static_cast<int>(i)), surfaceName(options, i));
-        if (isBound) {
-            plc.regions.push_back({seed, options.boundRegion, options.boundMaxVolume});
-        } else {
-            const TetSurface& s = options.surfaces[i];
-            if (s.interior == SurfaceInterior::Hole) plc.holes.push_back(seed);
-            else plc.regions.push_back({seed, s.region ? s.region : static_cast<int>(i) + 2, s.maxVolume});
+    }
+    if (checkCrossings) checkTetgenPlcCrossings(plc, options);
+
+    try {
+        // Nesting: without crossings, a surface is inside another when one of its vertices is.
+        std::vector<double> volumes(meshes.size());
+        for (std::size_t i = 0; i < meshes.size(); ++i) volumes[i] = std::abs(enclosedVolume(*meshes[i]));
+        std::vector<int> parent(n, -1);
+        for (std::size_t i = 0; i < n; ++i) {
+            const Vec3& probe = meshes[i]->vertices[meshes[i]->triangles[0][0]];
+            for (std::size_t j = 0; j < n; ++j) {
+                if (j == i || std::abs(windingNumber(*meshes[j], probe)) < 0.5) continue;
+                if (parent[i] < 0 || volumes[j] < volumes[parent[i]]) parent[i] = static_cast<int>(j);
+            }
+            if (!boundMesh.empty() && std::abs(windingNumber(boundMesh, probe)) < 0.5)
+                throw Error(surfaceName(options, i), "lies outside the " + surfaceName(options, n) + " (enlarge the bound)");
         }
+        plc.parent = parent;
+        auto childrenOf = [&](int p) {
+            std::vector<const TriangleMesh*> c;
+            for (std::size_t i = 0; i < n; ++i)
+                if (parent[i] == p) c.push_back(meshes[i]);
+            return c;
+        };
+        for (std::size_t i = 0; i < meshes.size(); ++i) {
+            const bool isBound = i == n;
+            const Vec3 seed = seedInside(*meshes[i], childrenOf(isBound ? -1 : static_cast<int>(i)), surfaceName(options, i));
+            if (isBound) {
+                plc.regions.push_back({seed, options.boundRegion, options.boundMaxVolume});
+            } else {
+                const TetSurface& s = options.surfaces[i];
+                if (s.interior == SurfaceInterior::Hole) plc.holes.push_back(seed);
+                else plc.regions.push_back({seed, s.region ? s.region : static_cast<int>(i) + 2, s.maxVolume});
+            }
+        }
+    } catch (const Error&) {
+        // Crossing surfaces are what makes the nesting fail: say so rather than the symptom.
+        if (!checkCrossings) checkTetgenPlcCrossings(plc, options);
+        throw;
     }
     return plc;
 }
@@ -644,6 +698,7 @@ void writeChildError(std::int32_t kind, std::int32_t code, const std::string& me
     std::set_terminate(childTerminate);
     if (fault == ChildFault::Crash) ::raise(SIGSEGV);
     if (fault == ChildFault::Abort) std::abort();
+    while (fault == ChildFault::Hang) ::pause();
 
     tetgenio in, out;
     in.firstnumber = 0;
@@ -753,7 +808,8 @@ private:
 } // namespace
 
 TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double timeLimitSeconds,
-                  const std::string& subject, ChildFault fault, double* seconds)
+                  const std::string& subject, ChildFault fault, double* seconds,
+                  const std::function<void()>& whileRunning)
 {
     int result[2], log[2];
     if (::pipe(result) != 0) throw Error(subject, "cannot create a pipe: " + systemErrorMessage(errno));
@@ -791,6 +847,17 @@ TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double time
     }
     ::close(result[1]);
     ::close(log[1]);
+    if (whileRunning) {
+        try {
+            whileRunning();
+        } catch (...) {
+            ::kill(pid, SIGKILL);
+            ::close(result[0]);
+            ::close(log[0]);
+            while (::waitpid(pid, nullptr, 0) < 0 && errno == EINTR) {}
+            throw;
+        }
+    }
 
     // Read both pipes until they close (or the time runs out), then reap the child.
     std::vector<char> data;
@@ -914,10 +981,11 @@ TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double time
 
 TetMesh tetrahedralizeSurfaces(const TetrahedralizeOptions& options, TetMeshReport* report)
 {
-    const TetgenPlc plc = buildTetgenPlc(options);
+    const TetgenPlc plc = buildTetgenPlc(options, false);
     const std::string switches = tetgenSwitches(options, plc);
     double seconds = 0;
-    TetMesh mesh = runTetgen(plc, switches, options.timeLimitSeconds, options.subject, options.childFault, &seconds);
+    TetMesh mesh = runTetgen(plc, switches, options.timeLimitSeconds, options.subject, options.childFault, &seconds,
+                             [&] { checkTetgenPlcCrossings(plc, options); });
     if (mesh.tetrahedra.empty()) throw Error(options.subject, "TetGen produced no tetrahedra");
     SliverSmoothing smoothing;
     if (options.smoothSlivers) smoothing = improveSmallDihedrals(mesh, options.minDihedralDeg);

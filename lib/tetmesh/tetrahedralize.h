@@ -6,6 +6,7 @@
 /// become Error exceptions instead of taking the caller down.
 #include "tetmesh/tet_mesh.h"
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -30,7 +31,7 @@ struct TetSurface {
 enum class BoundingDomain { None, Sphere, Box };
 
 /// Test hook: makes the TetGen child process fail on purpose.
-enum class ChildFault { None, Crash, Abort };
+enum class ChildFault { None, Crash, Abort, Hang };
 
 struct TetrahedralizeOptions {
     std::vector<TetSurface> surfaces;
@@ -85,8 +86,15 @@ struct TetgenPlc {
 /// Validates the surfaces (closed, manifold, consistently oriented, no degenerate
 /// triangles, no self-intersections, no two crossing, all inside the bound), finds how
 /// they nest and places region and hole seeds. Throws Error naming the offending surface
-/// (with the first few offending triangles) or the option.
-TetgenPlc buildTetgenPlc(const TetrahedralizeOptions& options);
+/// (with the first few offending triangles) or the option. With \p checkCrossings false
+/// the (costly) self-intersection and crossing test is left to the caller, who runs
+/// checkTetgenPlcCrossings, e.g. beside TetGen; a nesting error still reports crossings
+/// first, since they are its cause.
+TetgenPlc buildTetgenPlc(const TetrahedralizeOptions& options, bool checkCrossings = true);
+
+/// Throws Error naming the surface(s) when triangles of the PLC's surfaces (the bound
+/// included) intersect: a surface itself, two surfaces, or a surface and the bound.
+void checkTetgenPlcCrossings(const TetgenPlc& plc, const TetrahedralizeOptions& options);
 
 /// TetGen's switches for \p options: p (PLC), z (zero-based), A (region attributes),
 /// q ratio/dihedral, o/max dihedral, a (global and per region), Y, Q (quiet).
@@ -94,9 +102,12 @@ std::string tetgenSwitches(const TetrahedralizeOptions& options, const TetgenPlc
 
 /// Runs TetGen on \p plc with \p switches in a child process; kills it after
 /// \p timeLimitSeconds (0: none). Throws Error(subject, ...) for TetGen's error codes,
-/// signals, exits and the time limit.
+/// signals, exits and the time limit. \p whileRunning, when given, runs in this process
+/// while TetGen runs (TetGen uses one core); an exception from it kills TetGen and is
+/// rethrown.
 TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double timeLimitSeconds,
-                  const std::string& subject, ChildFault fault = ChildFault::None, double* seconds = nullptr);
+                  const std::string& subject, ChildFault fault = ChildFault::None, double* seconds = nullptr,
+                  const std::function<void()>& whileRunning = {});
 
 /// What improveSmallDihedrals did.
 struct SliverSmoothing {

@@ -10,6 +10,8 @@
 #include "tetmesh/tet_mesh_file.h"
 #include "tetmesh/tetrahedralize.h"
 
+#include <tbb/parallel_invoke.h>
+
 #include <iostream>
 #include <memory>
 #include <set>
@@ -71,7 +73,10 @@ void runTetmesh(const TetmeshArgs& args, const CommonFlags& flags)
     options.timeLimitSeconds = args.timeLimit;
     options.subject = args.output;
 
-    const TetgenPlc plc = buildTetgenPlc(options);
+    // The crossing test runs beside TetGen, unless a .poly is written first (a bad input's
+    // .poly must not be written).
+    const bool checkBeside = args.polyPath.empty();
+    const TetgenPlc plc = buildTetgenPlc(options, !checkBeside);
     const std::string switches = tetgenSwitches(options, plc);
     TetMeshWriteOptions write;
     write.provenance = processProvenance();
@@ -79,14 +84,16 @@ void runTetmesh(const TetmeshArgs& args, const CommonFlags& flags)
     if (!args.polyPath.empty()) writeTetgenPoly(args.polyPath, plc, write.provenance);
 
     double seconds = 0;
-    TetMesh mesh = runTetgen(plc, switches, options.timeLimitSeconds, options.subject, ChildFault::None, &seconds);
+    TetMesh mesh = runTetgen(plc, switches, options.timeLimitSeconds, options.subject, ChildFault::None, &seconds,
+                             [&] { if (checkBeside) checkTetgenPlcCrossings(plc, options); });
     if (mesh.tetrahedra.empty()) throw Error(args.output, "TetGen produced no tetrahedra");
     SliverSmoothing smoothing;
     if (options.smoothSlivers) smoothing = improveSmallDihedrals(mesh, options.minDihedralDeg);
-    TetMeshReport report = computeTetMeshReport(mesh);
+    TetMeshReport report;
+    // The writer is sequential: the report's scan runs beside it.
+    tbb::parallel_invoke([&] { report = computeTetMeshReport(mesh); }, [&] { writeTetMesh(args.output, mesh, write); });
     report.seconds = seconds;
     recordSliverSmoothing(report, smoothing, options.smoothSlivers ? options.minDihedralDeg : 0.0);
-    writeTetMesh(args.output, mesh, write);
 
     nlohmann::json j = tetMeshReportJson(report);
     j["output"] = args.output;
