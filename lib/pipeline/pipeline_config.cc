@@ -206,14 +206,18 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
                   {{"mode", "skeleton"}, {"shape", "sheet"}, {"mask", "@labels.vdb"}, {"label", 2}}),
             stage("ttubule_density", "density", {"ttubule.pqr"}, "ttubule_density.vdb", {{"fit-to", "@labels.vdb"}, {"label", 1}}),
             stage("jsr_density", "density", {"jsr.pqr"}, "jsr_density.vdb", {{"fit-to", "@labels.vdb"}, {"label", 2}}),
-            stage("ttubule_surface", "surface", {"ttubule_density.vdb"}, "ttubule_surface.off", {{"name", "ttubule"}}),
+            // The improve stages count their input's self-intersections (beside their work): the
+            // surface stages skip that count.
+            stage("ttubule_surface", "surface", {"ttubule_density.vdb"}, "ttubule_surface.off",
+                  {{"name", "ttubule"}, {"no-self-intersections", true}}),
             // Coarsening flat regions to twice the isosurface's mean edge keeps the volume
             // (0.01 %) and the angles and halves TetGen's work: 200 k tetrahedra instead of 325 k.
             stage("ttubule_improve", "improve", {"ttubule_surface.off"}, "ttubule.off",
                   {{"name", "ttubule"}, {"min-iterations", 3}, {"iterations", 4}, {"coarsen", 0.0}}),
             // Where the segmented jSR touches the T-tubule the two blob models overlap; the jSR
             // density fades out near the T-tubule's surface so that TetGen gets them apart.
-            stage("jsr_surface", "surface", {"jsr_density.vdb"}, "jsr_surface.off", {{"name", "jsr"}, {"outside", "@ttubule.off"}}),
+            stage("jsr_surface", "surface", {"jsr_density.vdb"}, "jsr_surface.off",
+                  {{"name", "jsr"}, {"outside", "@ttubule.off"}, {"no-self-intersections", true}}),
             stage("jsr_improve", "improve", {"jsr_surface.off"}, "jsr.off",
                   {{"name", "jsr"}, {"min-iterations", 3}, {"iterations", 4}, {"coarsen", 0.0}}),
             stage("ttubule_mdl", "convert", {"ttubule.off"}, "ttubule.mdl", {{"name", "ttubule"}}),
@@ -240,7 +244,9 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
                   {{"mode", "skeleton"}, {"shape", "line"}, {"offset", 125.0}, {"spacing", 30.0}, {"radius-nm", 59.0}}),
             // 40 nm voxels: a 250 nm tube is 6 voxels across (at 59 nm its volume is 2-3 % short).
             stage("density", "density", {"network.pqr"}, "network_density.vdb", {{"voxel-size", 40.0}}),
-            stage("surface", "surface", {"network_density.vdb"}, "network_surface.off", {{"name", "ttubule"}}),
+            // improve counts the isosurface's self-intersections beside its iterations (see em-dyad).
+            stage("surface", "surface", {"network_density.vdb"}, "network_surface.off",
+                  {{"name", "ttubule"}, {"no-self-intersections", true}}),
             // Coarsening to edges of up to 150 nm where the surface bends by at most 25 degrees
             // (each collapse departs at most 15 nm from the faces it replaces) cuts the paper-sized
             // network's triangles 4.2x and TetGen's time by a third: volume -6e-5, area +0.75 %, mean

@@ -33,6 +33,11 @@ std::string surfaceNameOf(const json& manifest, const std::string& stage)
 
 } // namespace
 
+bool reportFiguresRead(const std::string& command)
+{
+    return command == "preprocess" || command == "segment" || command == "surface" || command == "improve";
+}
+
 std::vector<ReportFigure> writeReportFigures(const json& manifest, const std::string& runDir)
 {
     std::vector<ReportFigure> figures;

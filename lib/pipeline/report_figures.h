@@ -18,4 +18,8 @@ struct ReportFigure {
 /// Writes the figures it can make for this run; a figure whose inputs are missing is skipped.
 std::vector<ReportFigure> writeReportFigures(const nlohmann::json& manifest, const std::string& runDir);
 
+/// Whether writeReportFigures reads the output of a stage running \p command (preprocess,
+/// segment, surface, improve), so that it cannot run beside such a stage.
+bool reportFiguresRead(const std::string& command);
+
 } // namespace myomesh

@@ -15,6 +15,7 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <map>
 #include <optional>
 #include <set>
@@ -148,7 +149,8 @@ StagePlan planStage(const StageSpec& stage, const std::map<std::string, SkippedO
 
 } // namespace
 
-json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options, const StageRunner& runner)
+json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options, const StageRunner& runner,
+                 std::vector<ReportFigure>* figures)
 {
     namespace fs = std::filesystem;
     const std::string& dir = options.runDir;
@@ -214,6 +216,7 @@ json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options
         manifest["input_checksum_fnv1a64"] = fileChecksum(config.input);
     }
     manifest["stages"] = json::array();
+    std::future<std::vector<ReportFigure>> figuresDrawn;
     const auto start = std::chrono::steady_clock::now();
     const std::string count = std::to_string(config.stages.size());
     std::map<std::string, SkippedOutput> skipped;
@@ -287,6 +290,10 @@ json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options
             for (const std::string& f : plan.dropped) without += (without.empty() ? "" : ", ") + f + " (" + skipped.at(f).stage + " was skipped)";
             note("[" + std::to_string(i + 1) + "/" + count + "] " + stage.name + ": " + line + (without.empty() ? "" : "; without " + without));
         }
+        bool lastRun = true;
+        for (std::size_t k = i + 1; k < config.stages.size(); ++k) lastRun = lastRun && !selected(k);
+        if (figures && lastRun && !figuresDrawn.valid() && !reportFiguresRead(stage.command))
+            figuresDrawn = std::async(std::launch::async, [manifest, &dir] { return writeReportFigures(manifest, dir); });
         StageRun run = runner(plan.asRun, args, logPath);
         if (run.exitCode != 0) {
             // Keep what the earlier stages made: the manifest says which stage failed and why.
@@ -309,6 +316,7 @@ json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options
     manifest["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     manifest["finished"] = nowIso8601();
     writeJsonFile(dir + "/manifest.json", manifest);
+    if (figures) *figures = figuresDrawn.valid() ? figuresDrawn.get() : writeReportFigures(manifest, dir);
     return manifest;
 }
 

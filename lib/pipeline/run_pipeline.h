@@ -6,6 +6,7 @@
 /// result is kept in `<stage>.json` in the folder, so rerunning one stage (or the stages
 /// from one on) reuses the earlier stages' files and results.
 #include "pipeline/pipeline_config.h"
+#include "pipeline/report_figures.h"
 
 #include <nlohmann/json.hpp>
 
@@ -41,7 +42,12 @@ struct RunPipelineOptions {
 /// skipped stage's output) gets "skipped": the reason, and a `<stage>.json` that says so; its
 /// earlier output and log are removed. A stage run without an optional input lists it in
 /// "dropped_inputs". Throws Error for problems found before any stage runs.
-nlohmann::json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options, const StageRunner& runner);
+/// \p figures, when given, receives the report's figures (writeReportFigures): drawn on a
+/// thread of this process beside the last stage run when the figures do not read its output
+/// (TetGen, in the presets, leaves a core idle), else after the stages. A runner that forks
+/// must then exec for that stage (a fork of a process with threads is only safe to exec).
+nlohmann::json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options, const StageRunner& runner,
+                           std::vector<ReportFigure>* figures = nullptr);
 
 /// Why a stage's skip_unless_label condition skips it ("labels.vdb has no voxel of label 2
 /// (jsr)"), or "" when \p labelFile (the condition's file in the run folder) has such a

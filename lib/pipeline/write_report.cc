@@ -189,7 +189,7 @@ json pipelineKeyNumbers(const json& manifest, const std::string& runDir)
     return k;
 }
 
-std::string writePipelineReport(const json& manifest, const std::string& runDir)
+std::string writePipelineReport(const json& manifest, const std::string& runDir, const std::vector<ReportFigure>* figures)
 {
     const json k = manifest.contains("key_numbers") ? manifest["key_numbers"] : pipelineKeyNumbers(manifest, runDir);
     std::ostringstream md;
@@ -223,8 +223,8 @@ std::string writePipelineReport(const json& manifest, const std::string& runDir)
                 md << " (made by a skipped stage).\n\n";
             }
     }
-    const std::vector<ReportFigure> figures = writeReportFigures(manifest, runDir);
-    for (const ReportFigure& f : figures) md << "![" << f.caption << "](" << f.file << ")\n\n*" << f.caption << "*\n\n";
+    const std::vector<ReportFigure> drawn = figures ? std::vector<ReportFigure>() : writeReportFigures(manifest, runDir);
+    for (const ReportFigure& f : figures ? *figures : drawn) md << "![" << f.caption << "](" << f.file << ")\n\n*" << f.caption << "*\n\n";
 
     if (k.contains("against_truth") && !k["against_truth"].empty()) {
         md << "## Against the phantom's truth\n\n";

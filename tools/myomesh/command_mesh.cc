@@ -12,6 +12,8 @@
 #include "mesh/mesh_quality.h"
 #include "mesh/voxelize_mesh.h"
 
+#include <tbb/parallel_invoke.h>
+
 #include <chrono>
 #include <cstdio>
 #include <iostream>
@@ -40,21 +42,22 @@ MeshWriteOptions meshWriteOptions(const std::string& surfaceName)
     return o;
 }
 
-void printQualityText(const MeshQuality& q, const char* label)
+void printQualityText(const MeshQuality& q, const char* label, bool intersectionsCounted = true)
 {
+    const std::string intersections = intersectionsCounted ? std::to_string(q.selfIntersections) : "not counted";
     std::fprintf(stderr,
                  "%s%zu vertices, %zu triangles; angles %.2f to %.2f deg (%zu below 15, %zu above 150); "
-                 "%zu boundary, %zu non-manifold edges; %zu self-intersections; %zu components, genus %ld; "
+                 "%zu boundary, %zu non-manifold edges; self-intersections %s; %zu components, genus %ld; "
                  "area %.6g nm^2, volume %.6g nm^3\n",
                  label, q.vertices, q.triangles, q.minAngleDeg, q.maxAngleDeg, q.anglesBelow15, q.anglesAbove150,
-                 q.boundaryEdges, q.nonmanifoldEdges, q.selfIntersections, q.components, q.genus, q.area, q.volume);
+                 q.boundaryEdges, q.nonmanifoldEdges, intersections.c_str(), q.components, q.genus, q.area, q.volume);
 }
 
 struct SurfaceArgs {
     std::string input, output, name, outside;
     std::optional<double> iso, targetVolume;
     double adaptivity = 0.0, minComponentFraction = 1e-2;
-    bool keepVoids = false, noFit = false;
+    bool keepVoids = false, noFit = false, noIntersections = false;
 };
 
 void runSurface(const SurfaceArgs& a, const CommonFlags& flags)
@@ -79,9 +82,13 @@ void runSurface(const SurfaceArgs& a, const CommonFlags& flags)
         if (auto meta = density->getMetadata<openvdb::DoubleMetadata>("target_volume_nm3")) o.targetVolume = meta->value();
     SurfaceReport report;
     const TriangleMesh mesh = extractSurface(*density, o, &report);
-    writeMesh(a.output, mesh, meshWriteOptions(a.name));
-    const MeshQuality q = computeMeshQuality(mesh);
+    MeshQualityOptions quality;
+    quality.selfIntersections = !a.noIntersections;
+    MeshQuality q;
+    // The writer is sequential: the quality report runs beside it.
+    tbb::parallel_invoke([&] { writeMesh(a.output, mesh, meshWriteOptions(a.name)); }, [&] { q = computeMeshQuality(mesh, quality); });
     nlohmann::json j = qualityJson(q);
+    if (a.noIntersections) j.erase("self_intersections");
     j["output"] = a.output;
     j["isovalue"] = report.isovalue;
     j["initial_isovalue"] = report.initialIsovalue;
@@ -99,7 +106,7 @@ void runSurface(const SurfaceArgs& a, const CommonFlags& flags)
     else if (!isQuiet()) {
         std::cerr << "wrote " << a.output << " (isovalue " << report.isovalue << "; removed " << report.removedComponents
                   << " small components and " << report.removedVoids << " voids)\n";
-        printQualityText(q, "");
+        printQualityText(q, "", !a.noIntersections);
     }
 }
 
@@ -256,6 +263,8 @@ std::vector<Command> addMeshCommands(CLI::App& app, CommonFlags& flags)
     surface->add_option("--target-volume", s->targetVolume, "Refine the isovalue until the mesh encloses this volume (nm^3)");
     surface->add_flag("--no-fit", s->noFit, "Ignore the target volume the density records (from density --fit-to)");
     surface->add_option("--name", s->name, "Surface name (MDL object, VTK title)");
+    surface->add_flag("--no-self-intersections", s->noIntersections,
+                      "Skip the self-intersection count (left out of the JSON); improve counts them on its input");
     surface->add_option("--outside", s->outside,
                         "Keep the surface clear of this closed surface mesh: the density fades to 0 inside it and "
                         "within 1.5 voxels of it (unchanged beyond 2.5)");

@@ -3,7 +3,8 @@
 // one stage is a clear error and its time and peak memory are its own. The child is a fork
 // that runs the stage's subcommand directly (the libraries are loaded already, which saves
 // about 0.1 s a stage); once this process has started threads of its own (TBB workers would
-// not survive a fork) it execs a fresh myomesh instead.
+// not survive a fork) it execs a fresh myomesh instead. That is the case for the last stage,
+// beside which a thread draws the report's figures.
 #include "commands.h"
 
 #include "core/error.h"
@@ -169,10 +170,11 @@ void runRun(const RunArgs& a, const CommonFlags& flags)
         }
         return runChild(argv, logPath, logPath + ".stdout");
     };
-    nlohmann::json manifest = runPipeline(config, options, runner);
+    std::vector<ReportFigure> figures;
+    nlohmann::json manifest = runPipeline(config, options, runner, &figures);
     manifest["key_numbers"] = pipelineKeyNumbers(manifest, dir);
     writeJsonFile(dir + "/manifest.json", manifest);
-    const std::string report = writePipelineReport(manifest, dir);
+    const std::string report = writePipelineReport(manifest, dir, &figures);
     if (manifest.contains("failed_stage")) {
         const nlohmann::json& f = manifest["failed_stage"];
         throw Error("stage " + f["name"].get<std::string>(),
