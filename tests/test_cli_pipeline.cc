@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <sstream>
 
 namespace {
 
@@ -76,6 +77,12 @@ TEST(CliMesh, ChainFromTrueLabelsToImprovedSurface)
     EXPECT_EQ(j["self_intersections"], 0);
     const long genus = j["genus"];
     EXPECT_NEAR(j["volume"].get<double>() / voxelVolume, 1.0, 2e-3);
+    // Without the count (improve makes it): the key is left out, the mesh is the same.
+    const json uncounted = parse(runMyomesh("surface " + q(dir.file("tt.vdb")) + " -o " + q(dir.file("tt_uncounted.off")) +
+                                            " --json --no-self-intersections"));
+    EXPECT_FALSE(uncounted.contains("self_intersections"));
+    EXPECT_EQ(uncounted["triangles"], j["triangles"]);
+    EXPECT_EQ(uncounted["volume"], j["volume"]);
     j = parse(runMyomesh("improve " + q(dir.file("tt.off")) + " -o " + q(dir.file("tt_improved.ply")) + " --json"));
     const json after = j["after"];
     EXPECT_EQ(after["genus"].get<long>(), genus);
@@ -187,6 +194,12 @@ TEST(CliRun, EmDyadPresetOnThePhantom)
     for (const char* f : {"manifest.json", "report.md", "labels.vdb", "ttubule_density.vdb", "ttubule.off", "jsr.off",
                           "ttubule.mdl", "dyad.vtu", "slice_z.png", "surfaces.svg", "segment.json"})
         EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
+    { // the figures, drawn beside the last stage (tetmesh), are in the report
+        std::ifstream r(out + "/report.md");
+        std::stringstream text;
+        text << r.rdbuf();
+        for (const char* f : {"](slice_z.png)", "](surfaces.svg)"}) EXPECT_NE(text.str().find(f), std::string::npos) << f;
+    }
     std::ifstream m(out + "/manifest.json");
     const json manifest = json::parse(m);
     EXPECT_EQ(manifest["stages"].size(), 14u);
