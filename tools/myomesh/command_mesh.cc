@@ -44,10 +44,11 @@ MeshWriteOptions meshWriteOptions(const std::string& surfaceName)
 
 void printQualityText(const MeshQuality& q, const char* label, bool intersectionsCounted = true)
 {
-    const std::string intersections = intersectionsCounted ? std::to_string(q.selfIntersections) : "not counted";
+    const std::string intersections =
+        intersectionsCounted ? std::to_string(q.selfIntersections) + " self-intersections" : "self-intersections not counted";
     std::fprintf(stderr,
                  "%s%zu vertices, %zu triangles; angles %.2f to %.2f deg (%zu below 15, %zu above 150); "
-                 "%zu boundary, %zu non-manifold edges; self-intersections %s; %zu components, genus %ld; "
+                 "%zu boundary, %zu non-manifold edges; %s; %zu components, genus %ld; "
                  "area %.6g nm^2, volume %.6g nm^3\n",
                  label, q.vertices, q.triangles, q.minAngleDeg, q.maxAngleDeg, q.anglesBelow15, q.anglesAbove150,
                  q.boundaryEdges, q.nonmanifoldEdges, intersections.c_str(), q.components, q.genus, q.area, q.volume);
