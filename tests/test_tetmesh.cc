@@ -504,7 +504,7 @@ TEST(TetmeshErrors, OpenSurface)
     s.triangles.pop_back();
     TetrahedralizeOptions o;
     o.surfaces.push_back(surface(s, "open.off"));
-    expectError(o, "open.off", "not closed");
+    expectError(o, "open.off", "not closed: 3 boundary edges");
 }
 
 TEST(TetmeshErrors, InconsistentOrientation)
@@ -514,6 +514,16 @@ TEST(TetmeshErrors, InconsistentOrientation)
     TetrahedralizeOptions o;
     o.surfaces.push_back(surface(s, "flipped.off"));
     expectError(o, "flipped.off", "oriented inconsistently");
+    // The pair named is the first a scan in triangle order meets: triangle 0 and its
+    // neighbour of the smallest index.
+    int neighbour = -1;
+    for (std::size_t t = 1; t < s.triangles.size() && neighbour < 0; ++t) {
+        int shared = 0;
+        for (int a : s.triangles[0])
+            for (int b : s.triangles[t]) shared += a == b;
+        if (shared == 2) neighbour = static_cast<int>(t);
+    }
+    expectError(o, "flipped.off", "of triangles 0 and " + std::to_string(neighbour) + " is");
 }
 
 TEST(TetmeshErrors, CrossingSurfaces)
@@ -789,6 +799,13 @@ TEST(TetmeshFiles, MeshioReadsVtuMshTetgenDolfin)
     options.provenance.commandLine = "myomesh tetmesh a.off --json -o m.vtu";
     options.regionNames[2] = "cytosol";
     for (const char* name : {"m.vtu", "m.msh", "m.node", "m.xml"}) writeTetMesh(dir.file(name), mesh, options);
+    // The VTU's base64 arrays end in every padding case: one and two tetrahedra fewer.
+    for (std::size_t drop : {1, 2}) {
+        TetMesh fewer = mesh;
+        fewer.tetrahedra.resize(mesh.tetrahedra.size() - drop);
+        fewer.regions.resize(fewer.tetrahedra.size());
+        writeTetMesh(dir.file("m" + std::to_string(drop) + ".vtu"), fewer, options);
+    }
     const std::string script = dir.file("read.py");
     std::ofstream(script) << R"(import json, sys, warnings
 import numpy as np
@@ -798,6 +815,12 @@ out = {}
 for name in sys.argv[2:]:
     m = meshio.read(sys.argv[1] + "/" + name)
     r = {"points": len(m.points)}
+    if name.endswith(".vtu"):
+        # Each binary array: strict base64 of a UInt64 byte count and exactly that many bytes.
+        import base64, re
+        bodies = re.findall(r'format="binary">\s*(\S+)\s*</DataArray>', open(sys.argv[1] + "/" + name).read())
+        raws = [base64.b64decode(b, validate=True) for b in bodies]
+        r["binary_arrays_exact"] = len(raws) == 5 and all(int.from_bytes(x[:8], "little") == len(x) - 8 for x in raws)
     for block in m.cells:
         r[block.type] = r.get(block.type, 0) + len(block.data)
     tet = np.concatenate([b.data for b in m.cells if b.type == "tetra"])
@@ -815,7 +838,7 @@ for name in sys.argv[2:]:
 print(json.dumps(out))
 )";
     const std::string result = dir.file("result.json");
-    const std::string cmd = py + " " + script + " " + dir.path() + " m.vtu m.msh m.node m.xml >" + result + " 2>" + dir.file("err");
+    const std::string cmd = py + " " + script + " " + dir.path() + " m.vtu m.msh m.node m.xml m1.vtu m2.vtu >" + result + " 2>" + dir.file("err");
     ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(dir.file("err"));
     const nlohmann::json j = nlohmann::json::parse(slurp(result));
 
@@ -831,6 +854,12 @@ print(json.dumps(out))
         EXPECT_NEAR(r["volume"].get<double>(), report.volume, 1e-9 * report.volume);
     }
     EXPECT_EQ(j["m.vtu"]["data:region"].get<Counts>(), regionCounts);
+    for (std::size_t drop : {1, 2}) {
+        const nlohmann::json& r = j["m" + std::to_string(drop) + ".vtu"];
+        EXPECT_EQ(r["points"], mesh.points.size());
+        EXPECT_EQ(r["tetra"], mesh.tetrahedra.size() - drop);
+    }
+    for (const char* name : {"m.vtu", "m1.vtu", "m2.vtu"}) EXPECT_EQ(j[name]["binary_arrays_exact"], true) << name;
     EXPECT_EQ(j["m.node"]["data:tetgen:ref"].get<Counts>(), regionCounts);
     EXPECT_EQ(j["m.xml"]["data:region"].get<Counts>(), regionCounts);
     // Gmsh: physical tags over triangles and tetrahedra together, and their names.

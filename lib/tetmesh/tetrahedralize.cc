@@ -5,6 +5,7 @@
 #include "mesh/shape_meshes.h"
 
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
 #include <tetgen.h>
 
 #include <fcntl.h>
@@ -395,9 +396,6 @@ void checkClosedManifold(const TriangleMesh& mesh, const std::string& name)
     for (const Vec3& v : mesh.vertices)
         if (!std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2]))
             throw Error(name, "non-finite vertex coordinates");
-    std::unordered_map<std::uint64_t, int> directed; // (from, to) -> triangle
-    directed.reserve(mesh.triangles.size() * 3);
-    auto key = [](int a, int b) { return (static_cast<std::uint64_t>(a) << 32) | static_cast<std::uint32_t>(b); };
     for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
         const Triangle& tri = mesh.triangles[t];
         for (int v : tri)
@@ -406,21 +404,45 @@ void checkClosedManifold(const TriangleMesh& mesh, const std::string& name)
             throw Error(name, "triangle " + std::to_string(t) + " repeats a vertex");
         const Vec3 normal = OpenMesh::cross(mesh.vertices[tri[1]] - mesh.vertices[tri[0]], mesh.vertices[tri[2]] - mesh.vertices[tri[0]]);
         if (!(normal.sqrnorm() > 0)) throw Error(name, "triangle " + std::to_string(t) + " has zero area");
-        for (int e = 0; e < 3; ++e) {
-            const auto [it, inserted] = directed.emplace(key(tri[e], tri[(e + 1) % 3]), static_cast<int>(t));
-            if (!inserted)
-                throw Error(name, "edge (" + std::to_string(tri[e]) + ", " + std::to_string(tri[(e + 1) % 3]) +
-                                      ") of triangles " + std::to_string(it->second) + " and " + std::to_string(t) +
-                                      " is non-manifold or the two are oriented inconsistently");
+    }
+    // Directed edges sorted by (from, to), then by where a scan in triangle order meets them:
+    // a repeated one is non-manifold or inconsistently oriented, one without its opposite
+    // is a boundary edge (a sort, in parallel: a hash map took 0.4 s on 258 k triangles).
+    struct DirectedEdge {
+        std::uint64_t key;
+        int triangle, corner;
+        bool operator<(const DirectedEdge& o) const
+        {
+            return key != o.key ? key < o.key : triangle != o.triangle ? triangle < o.triangle : corner < o.corner;
         }
+    };
+    auto key = [](int a, int b) { return (static_cast<std::uint64_t>(a) << 32) | static_cast<std::uint32_t>(b); };
+    std::vector<DirectedEdge> directed(3 * mesh.triangles.size());
+    tbb::parallel_for(std::size_t(0), mesh.triangles.size(), [&](std::size_t t) {
+        const Triangle& tri = mesh.triangles[t];
+        for (int e = 0; e < 3; ++e) directed[3 * t + e] = {key(tri[e], tri[(e + 1) % 3]), static_cast<int>(t), e};
+    });
+    tbb::parallel_sort(directed.begin(), directed.end());
+    // The repeat a scan in triangle order meets first: the smallest second entry of a group.
+    const DirectedEdge* repeat = nullptr;
+    for (std::size_t i = 1; i < directed.size(); ++i)
+        if (directed[i].key == directed[i - 1].key && (i < 2 || directed[i - 2].key != directed[i].key) &&
+            (!repeat || std::make_pair(directed[i].triangle, directed[i].corner) < std::make_pair(repeat->triangle, repeat->corner)))
+            repeat = &directed[i];
+    if (repeat) {
+        const DirectedEdge& first = *(repeat - 1);
+        const int a = static_cast<int>(repeat->key >> 32), b = static_cast<int>(repeat->key & 0xffffffffu);
+        throw Error(name, "edge (" + std::to_string(a) + ", " + std::to_string(b) + ") of triangles " + std::to_string(first.triangle) +
+                              " and " + std::to_string(repeat->triangle) + " is non-manifold or the two are oriented inconsistently");
     }
     std::size_t open = 0;
     std::string first;
-    for (const auto& [k, t] : directed) {
-        const int a = static_cast<int>(k >> 32), b = static_cast<int>(k & 0xffffffffu);
-        if (!directed.count(key(b, a))) {
-            if (!open++) first = "edge (" + std::to_string(a) + ", " + std::to_string(b) + ") of triangle " + std::to_string(t);
-        }
+    for (const DirectedEdge& d : directed) {
+        const int a = static_cast<int>(d.key >> 32), b = static_cast<int>(d.key & 0xffffffffu);
+        const DirectedEdge opposite{key(b, a), -1, -1};
+        const auto it = std::lower_bound(directed.begin(), directed.end(), opposite);
+        if (it != directed.end() && it->key == opposite.key) continue;
+        if (!open++) first = "edge (" + std::to_string(a) + ", " + std::to_string(b) + ") of triangle " + std::to_string(d.triangle);
     }
     if (open) throw Error(name, "the surface is not closed: " + std::to_string(open) + " boundary edges, e.g. " + first);
 }
