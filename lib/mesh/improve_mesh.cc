@@ -9,8 +9,10 @@
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_invoke.h>
 #include <tbb/parallel_reduce.h>
+#include <tbb/parallel_sort.h>
 
 #include <algorithm>
+#include <functional>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -120,7 +122,8 @@ void validateSurface(const TriangleMesh& mesh, const std::string& subject)
             const int a = t[k], b = t[(k + 1) % 3];
             edges.push_back({std::min(a, b), std::max(a, b), a < b});
         }
-    std::sort(edges.begin(), edges.end(), [](const DirEdge& x, const DirEdge& y) {
+    // The counts do not depend on the order within a key: a parallel sort gives the same.
+    tbb::parallel_sort(edges.begin(), edges.end(), [](const DirEdge& x, const DirEdge& y) {
         return x.lo != y.lo ? x.lo < y.lo : x.hi < y.hi;
     });
     std::size_t boundary = 0, nonManifold = 0, misoriented = 0;
@@ -149,21 +152,26 @@ void validateSurface(const TriangleMesh& mesh, const std::string& subject)
     std::vector<int> fill(start.begin(), start.end() - 1);
     for (const Triangle& t : mesh.triangles)
         for (int k = 0; k < 3; ++k) corners[fill[t[k]]++] = {t[(k + 1) % 3], t[(k + 2) % 3]};
-    std::size_t nonManifoldVertices = 0;
-    std::vector<std::pair<int, int>> ring;
-    for (long v = 0; v < n; ++v) {
-        ring.assign(corners.begin() + start[v], corners.begin() + start[v + 1]);
-        if (ring.empty()) continue;
-        std::sort(ring.begin(), ring.end());
-        int cur = ring[0].first;
-        std::size_t steps = 0;
-        do {
-            auto it = std::lower_bound(ring.begin(), ring.end(), std::make_pair(cur, std::numeric_limits<int>::min()));
-            cur = it->second; // exists: every edge is used twice, consistently oriented
-            ++steps;
-        } while (cur != ring[0].first && steps <= ring.size());
-        if (steps != ring.size()) ++nonManifoldVertices;
-    }
+    const std::size_t nonManifoldVertices = tbb::parallel_reduce(
+        tbb::blocked_range<long>(0, n), std::size_t(0),
+        [&](const tbb::blocked_range<long>& r, std::size_t count) {
+            std::vector<std::pair<int, int>> ring;
+            for (long v = r.begin(); v < r.end(); ++v) {
+                ring.assign(corners.begin() + start[v], corners.begin() + start[v + 1]);
+                if (ring.empty()) continue;
+                std::sort(ring.begin(), ring.end());
+                int cur = ring[0].first;
+                std::size_t steps = 0;
+                do {
+                    auto it = std::lower_bound(ring.begin(), ring.end(), std::make_pair(cur, std::numeric_limits<int>::min()));
+                    cur = it->second; // exists: every edge is used twice, consistently oriented
+                    ++steps;
+                } while (cur != ring[0].first && steps <= ring.size());
+                if (steps != ring.size()) ++count;
+            }
+            return count;
+        },
+        std::plus<>());
     if (nonManifoldVertices)
         throw Error(subject, "not a manifold surface: " + std::to_string(nonManifoldVertices) +
                                  " non-manifold vertices (surface sheets touching in a point); "
