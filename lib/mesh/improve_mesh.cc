@@ -211,6 +211,9 @@ public:
         std::vector<VH> handle(input.vertices.size());
         std::vector<char> used(input.vertices.size(), 0);
         for (const Triangle& t : input.triangles) used[t[0]] = used[t[1]] = used[t[2]] = 1;
+        // A closed surface has 3/2 edges a face: no regrowing of OpenMesh's arrays.
+        mesh_.reserve(static_cast<std::size_t>(std::count(used.begin(), used.end(), 1)), input.triangles.size() * 3 / 2,
+                      input.triangles.size());
         for (std::size_t i = 0; i < input.vertices.size(); ++i)
             if (used[i]) handle[i] = mesh_.add_vertex(input.vertices[i]);
         for (std::size_t i = 0; i < input.triangles.size(); ++i) {
