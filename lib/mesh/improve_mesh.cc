@@ -12,10 +12,10 @@
 #include <tbb/parallel_sort.h>
 
 #include <algorithm>
-#include <functional>
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <future>
 #include <limits>
 #include <memory>
