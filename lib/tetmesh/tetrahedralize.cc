@@ -499,19 +499,16 @@ void checkTetgenPlcCrossings(const TetgenPlc& plc, const TetrahedralizeOptions& 
     // Self-intersections and crossings in one pass over all surfaces together.
     const std::size_t n = options.surfaces.size();
     const TriangleMesh all{plc.points, plc.facets, {}};
-    std::vector<int> firstTriangle; // of each surface (the bound last): facets come surface by surface
-    for (std::size_t t = 0; t < plc.facetSurface.size(); ++t)
-        if (t == 0 || plc.facetSurface[t] != plc.facetSurface[t - 1]) firstTriangle.push_back(static_cast<int>(t));
-    auto owner = [&](int t) { return static_cast<std::size_t>(plc.facetSurface[t]); };
-    auto first = [&](std::size_t surface) {
-        return *std::find_if(firstTriangle.begin(), firstTriangle.end(), [&](int t) { return owner(t) == surface; });
-    };
     const std::vector<std::pair<int, int>> hits = findSelfIntersections(all);
     if (hits.empty()) return;
+    // Facets come surface by surface (the bound last): a facet's triangle number in its
+    // surface counts from the surface's first facet.
+    std::vector<int> firstFacet(n + 1, 0);
+    for (std::size_t t = plc.facetSurface.size(); t-- > 0;) firstFacet[plc.facetSurface[t]] = static_cast<int>(t);
     std::map<std::pair<std::size_t, std::size_t>, std::vector<std::pair<int, int>>> bySurfaces;
     for (auto [a, b] : hits) {
-        std::size_t sa = owner(a), sb = owner(b);
-        int ta = a - first(sa), tb = b - first(sb);
+        std::size_t sa = plc.facetSurface[a], sb = plc.facetSurface[b];
+        int ta = a - firstFacet[sa], tb = b - firstFacet[sb];
         if (sa > sb) { std::swap(sa, sb); std::swap(ta, tb); }
         bySurfaces[{sa, sb}].emplace_back(ta, tb);
     }
