@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -516,6 +517,38 @@ TEST(ImproveMesh, CoarseningRemovesDenseFlatVertices)
     EXPECT_EQ(mesh.vertices.size() + report.verticesRemoved + report.collapses, input.vertices.size() + report.capSplits);
     expectTargets(input, mesh, report);
     EXPECT_LT(maxRadialError(mesh, Vec3(0, 0, 0), 100), maxRadialError(input, Vec3(0, 0, 0), 100) + 0.1);
+}
+
+TEST(ImproveMesh, CoarseningBySlabsIsTheSameForAnyThreadCount)
+{
+    // 164 k vertices: coarsened by two slabs in parallel, then a serial sweep near their
+    // faces. The collapses in one slab must never touch another's, whatever the threads.
+    const TriangleMesh input = jitteredSphere(7, 1000, 0.1, 3);
+    ASSERT_GE(input.vertices.size(), 2u * 65536u);
+    ImproveOptions options;
+    options.coarsen = true;
+    options.maxIterations = 2;
+    options.minIterations = 2;
+    options.measureDeparture = false;
+    std::vector<TriangleMesh> results;
+    std::vector<ImproveReport> reports;
+    for (int threads : {1, 4}) {
+        tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+        tbb::task_arena arena(threads);
+        results.push_back(input);
+        arena.execute([&] { reports.push_back(improveMesh(results.back(), options)); });
+    }
+    for (std::size_t k = 1; k < results.size(); ++k) {
+        ASSERT_EQ(results[k].vertices.size(), results[0].vertices.size());
+        ASSERT_EQ(results[k].triangles, results[0].triangles);
+        EXPECT_EQ(std::memcmp(results[k].vertices.data(), results[0].vertices.data(), results[0].vertices.size() * sizeof(Vec3)), 0);
+        EXPECT_EQ(reports[k].verticesRemoved, reports[0].verticesRemoved);
+    }
+    EXPECT_GT(reports[0].verticesRemoved, input.vertices.size() / 4);
+    EXPECT_EQ(results[0].vertices.size() + reports[0].verticesRemoved + reports[0].collapses,
+              input.vertices.size() + reports[0].capSplits);
+    expectTargets(input, results[0], reports[0]);
+    EXPECT_LT(maxRadialError(results[0], Vec3(0, 0, 0), 1000), maxRadialError(input, Vec3(0, 0, 0), 1000) + 1.0);
 }
 
 TEST(ImproveMesh, ReportsTheDepartureFromTheInput)

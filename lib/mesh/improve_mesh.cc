@@ -238,11 +238,24 @@ private:
     /// The iterations and the final flip pass; \p guard: check (and repair) the
     /// self-intersections after each of them.
     void iterate(ImproveReport& report, bool guard);
-    // Topology passes (sequential: deterministic and cheap compared with smoothing).
+    // Topology passes (sequential but for coarsening: deterministic, cheap beside smoothing).
     std::size_t flipPass();
     std::size_t collapseNeedles(double shortFactor);
     std::size_t splitCaps();
     std::size_t coarsenPass(double maxEdge);
+    /// A fixed partition of the vertices for coarsening by part in parallel: slabs along the
+    /// longest axis with about equal vertex counts, as many as the vertex count gives (never
+    /// the thread count, so the result does not depend on it). A collapse of v onto u reads
+    /// and writes only elements within v's 2-ring (OpenMesh's link test tags u's ring): when
+    /// that lies in v's slab, collapses in two slabs never touch the same element; and they
+    /// only join vertices of their slab, so the flags hold for the whole parallel part.
+    struct Slabs {
+        int count = 1;
+        std::vector<int> of;                   ///< slab of each vertex
+        std::vector<char> twoRingInside;       ///< the vertex's 2-ring lies in its slab
+        std::vector<std::vector<int>> members; ///< per slab, the live vertices in index order
+    };
+    Slabs partitionIntoSlabs() const;
     std::size_t refinePass();
     // Geometry passes on flat arrays (parallel, deterministic).
     void buildRings();
@@ -499,8 +512,68 @@ std::size_t Improver::splitCaps()
     return toSplit.size();
 }
 
+Improver::Slabs Improver::partitionIntoSlabs() const
+{
+    // Fewer vertices a slab would put too many near the slabs' faces (left to a serial sweep).
+    constexpr std::size_t kVerticesPerSlab = 65536;
+    constexpr int kMaxSlabs = 8;
+    const int n = static_cast<int>(mesh_.n_vertices());
+    Slabs slabs;
+    std::vector<int> alive;
+    alive.reserve(n);
+    for (int i = 0; i < n; ++i)
+        if (!mesh_.status(VH(i)).deleted()) alive.push_back(i);
+    slabs.count = static_cast<int>(std::clamp<std::size_t>(alive.size() / kVerticesPerSlab, 1, kMaxSlabs));
+    slabs.of.assign(n, 0);
+    slabs.twoRingInside.assign(n, 1);
+    if (slabs.count == 1) {
+        slabs.members.push_back(std::move(alive));
+        return slabs;
+    }
+    Vec3 lo(std::numeric_limits<double>::max()), hi(-std::numeric_limits<double>::max());
+    for (int i : alive) lo.minimize(P(VH(i))), hi.maximize(P(VH(i)));
+    const Vec3 extent = hi - lo;
+    const int axis = extent[0] >= extent[1] && extent[0] >= extent[2] ? 0 : extent[1] >= extent[2] ? 1 : 2;
+    // Slab boundaries at quantiles of every 16th live vertex's coordinate: a vertex's slab
+    // then depends on its coordinate alone.
+    std::vector<double> sample;
+    for (std::size_t k = 0; k < alive.size(); k += 16) sample.push_back(P(VH(alive[k]))[axis]);
+    std::sort(sample.begin(), sample.end());
+    std::vector<double> bounds;
+    for (int s = 1; s < slabs.count; ++s) bounds.push_back(sample[s * sample.size() / slabs.count]);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, alive.size()), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t k = r.begin(); k < r.end(); ++k) {
+            const double x = P(VH(alive[k]))[axis];
+            slabs.of[alive[k]] = static_cast<int>(std::upper_bound(bounds.begin(), bounds.end(), x) - bounds.begin());
+        }
+    });
+    slabs.members.resize(slabs.count);
+    for (int i : alive) slabs.members[slabs.of[i]].push_back(i);
+    std::vector<char> ringInside(n, 0);
+    auto allNeighbours = [&](int i, auto&& test) {
+        for (auto w = mesh_.cvv_iter(VH(i)); w.is_valid(); ++w)
+            if (!test(w->idx())) return false;
+        return true;
+    };
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, alive.size()), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t k = r.begin(); k < r.end(); ++k) {
+            const int i = alive[k];
+            ringInside[i] = allNeighbours(i, [&](int w) { return slabs.of[w] == slabs.of[i]; });
+        }
+    });
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, alive.size()), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t k = r.begin(); k < r.end(); ++k) {
+            const int i = alive[k];
+            slabs.twoRingInside[i] = ringInside[i] && allNeighbours(i, [&](int w) { return ringInside[w] != 0; });
+        }
+    });
+    return slabs;
+}
+
 /// One independent set of half-edge collapses of flat, dense vertices (neighbours of a
-/// removed vertex wait for the next pass, so each test sees the current ring).
+/// removed vertex wait for the next pass, so each test sees the current ring). Greedy in
+/// index order within each slab, the slabs in parallel; the vertices whose 2-ring leaves
+/// their slab follow in one serial sweep, in index order.
 std::size_t Improver::coarsenPass(double maxEdge)
 {
     const double flatCos = std::cos(o_.coarsenFlatnessDeg * kDeg);
@@ -523,11 +596,10 @@ std::size_t Improver::coarsenPass(double maxEdge)
         }
     });
     std::vector<char> locked(n, 0);
-    std::size_t removed = 0;
-    for (VH v : mesh_.vertices()) {
-        if (!flat[v.idx()] || locked[v.idx()] || mesh_.status(v).deleted()) continue;
-        // Neighbours by distance; collapse onto the nearest that keeps edges short.
-        std::vector<std::pair<double, HH>> out;
+    // Collapses v onto the nearest neighbour that keeps edges short, if any qualifies.
+    auto collapseVertex = [&](VH v, std::vector<std::pair<double, HH>>& out) {
+        if (locked[v.idx()] || mesh_.status(v).deleted()) return false;
+        out.clear();
         for (auto h = mesh_.cvoh_iter(v); h.is_valid(); ++h)
             out.push_back({(P(mesh_.to_vertex_handle(*h)) - P(v)).norm(), *h});
         std::sort(out.begin(), out.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
@@ -549,10 +621,31 @@ std::size_t Improver::coarsenPass(double maxEdge)
             if (!mesh_.is_collapse_ok(h)) continue;
             for (auto w = mesh_.cvv_iter(v); w.is_valid(); ++w) locked[w->idx()] = 1;
             mesh_.collapse(h);
-            ++removed;
-            break;
+            return true;
         }
+        return false;
+    };
+    const Slabs slabs = partitionIntoSlabs();
+    std::vector<std::size_t> removedIn(slabs.count, 0);
+    std::vector<std::vector<int>> deferredIn(slabs.count);
+    tbb::parallel_for(0, slabs.count, [&](int s) {
+        std::vector<std::pair<double, HH>> out;
+        for (int i : slabs.members[s]) {
+            if (!flat[i]) continue;
+            if (!slabs.twoRingInside[i]) deferredIn[s].push_back(i);
+            else if (collapseVertex(VH(i), out)) ++removedIn[s];
+        }
+    });
+    std::size_t removed = 0;
+    std::vector<int> deferred;
+    for (int s = 0; s < slabs.count; ++s) {
+        removed += removedIn[s];
+        deferred.insert(deferred.end(), deferredIn[s].begin(), deferredIn[s].end());
     }
+    std::sort(deferred.begin(), deferred.end());
+    std::vector<std::pair<double, HH>> out;
+    for (int i : deferred)
+        if (collapseVertex(VH(i), out)) ++removed;
     if (removed) mesh_.garbage_collection();
     return removed;
 }
