@@ -16,6 +16,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <future>
 #include <iostream>
 #include <memory>
 
@@ -133,7 +134,10 @@ void runImprove(ImproveArgs a, const CommonFlags& flags)
     // (each a full pass over the triangles: not done twice).
     MeshQualityOptions noIntersections;
     noIntersections.selfIntersections = false;
-    MeshQuality before = computeMeshQuality(mesh, noIntersections);
+    // The input's quality on a copy beside the improvement, whose validation and half-edge
+    // mesh building leave a core idle.
+    std::future<MeshQuality> beforeQuality =
+        std::async(std::launch::async, [input = mesh, noIntersections] { return computeMeshQuality(input, noIntersections); });
     a.options.subject = a.input;
     a.options.preserveVolume = !a.noVolume;
     if (a.coarsenEdge >= 0.0) {
@@ -151,9 +155,11 @@ void runImprove(ImproveArgs a, const CommonFlags& flags)
         a.options.regionMax = Vec3(a.region[3], a.region[4], a.region[5]);
     }
     const ImproveReport report = improveMesh(mesh, a.options);
+    MeshQuality before = beforeQuality.get();
     before.selfIntersections = report.selfIntersectionsBefore;
-    writeMesh(a.output, mesh, meshWriteOptions(a.name));
-    MeshQuality after = computeMeshQuality(mesh, noIntersections);
+    MeshQuality after;
+    tbb::parallel_invoke([&] { writeMesh(a.output, mesh, meshWriteOptions(a.name)); },
+                         [&] { after = computeMeshQuality(mesh, noIntersections); });
     after.selfIntersections = report.selfIntersections;
     nlohmann::json j;
     j["output"] = a.output;
