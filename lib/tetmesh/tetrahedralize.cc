@@ -866,6 +866,9 @@ TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double time
     }
     ::close(result[1]);
     ::close(log[1]);
+    // A 1 MiB pipe (the default maximum; a failure leaves 64 KiB): 30 MB of tetrahedra come
+    // in 30 rounds, not 500, each a switch between the processes.
+    ::fcntl(result[0], F_SETPIPE_SZ, 1 << 20);
     if (whileRunning) {
         try {
             whileRunning();
@@ -884,7 +887,8 @@ TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double time
     bool timedOut = false;
     pollfd fds[2] = {{result[0], POLLIN, 0}, {log[0], POLLIN, 0}};
     int open = 2;
-    char buffer[1 << 16];
+    std::vector<char> bufferStore(1 << 20);
+    char* buffer = bufferStore.data();
     auto remainingMs = [&]() -> int {
         if (timeLimitSeconds <= 0) return -1;
         const double left = timeLimitSeconds - std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -901,14 +905,28 @@ TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double time
         if (ready == 0) continue; // the next remainingMs() reports the timeout
         for (int k = 0; k < 2; ++k) {
             if (fds[k].fd < 0 || !(fds[k].revents & (POLLIN | POLLHUP | POLLERR))) continue;
-            const ssize_t got = ::read(fds[k].fd, buffer, sizeof buffer);
+            const ssize_t got = ::read(fds[k].fd, buffer, bufferStore.size());
             if (got < 0 && errno == EINTR) continue;
             if (got <= 0) {
                 ::close(fds[k].fd);
                 fds[k].fd = -1;
                 --open;
             } else if (k == 0) {
+                const std::size_t before = data.size();
                 data.insert(data.end(), buffer, buffer + got);
+                // Once the counts are in, room for the whole result: no regrowing (and
+                // faulting in) of the buffer as 30 MB arrive.
+                constexpr std::size_t kHeader = sizeof(std::uint32_t) + 5 * sizeof(std::int64_t);
+                if (before < kHeader && data.size() >= kHeader) {
+                    std::uint32_t tag;
+                    std::int64_t c[5];
+                    std::memcpy(&tag, data.data(), sizeof tag);
+                    std::memcpy(c, data.data() + sizeof tag, sizeof c);
+                    if (tag == kResultOk && c[0] >= 0 && c[1] >= 0 && c[2] >= 0 && c[3] >= 0 && c[4] >= 0 && c[0] < (1 << 30) &&
+                        c[1] < (1 << 30) && c[2] <= 16 && c[3] <= 16 && c[4] < (1 << 30))
+                        data.reserve(kHeader + std::size_t(c[0]) * 3 * sizeof(double) + std::size_t(c[1] * c[2]) * sizeof(int) +
+                                     std::size_t(c[1] * c[3]) * sizeof(double) + std::size_t(c[4]) * 4 * sizeof(int));
+                }
             } else {
                 output.append(buffer, static_cast<std::size_t>(got));
                 if (output.size() > 8192) output.erase(0, output.size() - 8192);
