@@ -435,9 +435,17 @@ double Improver::collapseQuality(HH h, const Vec3& p, double maxTurnCos, double 
 std::size_t Improver::collapseNeedles(double shortFactor)
 {
     const double turnCos = std::cos(o_.maxNormalTurnDeg * kDeg);
+    // Most faces are within the target: the cosines say so without the arc tangents, with a
+    // margin far above their rounding (so the faces tested are exactly those below 1).
+    const AngleScale::Bound clearlyWithin = scale_.bound(1 + 1e-6);
     std::size_t collapses = 0;
     for (FH f : mesh_.faces()) {
-        if (mesh_.status(f).deleted() || faceQuality(f) >= 1) continue;
+        if (mesh_.status(f).deleted()) continue;
+        {
+            auto it = mesh_.cfv_iter(f);
+            const Vec3 a = P(*it), b = P(*++it), c = P(*++it);
+            if (AngleScale::within(a, b, c, clearlyWithin) || scale_.triangle(a, b, c) >= 1) continue;
+        }
         // Shortest edge of the face.
         HH best;
         double shortest = std::numeric_limits<double>::max(), longest = 0;
