@@ -699,28 +699,44 @@ std::size_t Improver::refinePass()
 
 void Improver::buildRings()
 {
-    const int n = static_cast<int>(mesh_.n_vertices());
+    // Called on a collected mesh (no deleted elements): vertex and face i are entries i.
+    const int n = static_cast<int>(mesh_.n_vertices()), nFaces = static_cast<int>(mesh_.n_faces());
     pos_.resize(n);
     ringStart_.assign(n + 1, 0);
-    ring_.clear();
-    ring_.reserve(mesh_.n_halfedges());
-    for (VH v : mesh_.vertices()) {
-        pos_[v.idx()] = P(v);
+    auto eachRingVertex = [&](VH v, auto&& f) {
         const HH h0 = mesh_.halfedge_handle(v);
         HH h = h0;
         do {
-            ring_.push_back(mesh_.to_vertex_handle(h).idx());
+            f(mesh_.to_vertex_handle(h).idx());
             h = mesh_.ccw_rotated_halfedge_handle(h); // next ring vertex: (v, r_i, r_i+1) is a face
         } while (h != h0);
-        ringStart_[v.idx() + 1] = static_cast<int>(ring_.size());
-    }
-    faces_.clear();
-    faces_.reserve(mesh_.n_faces());
-    for (FH f : mesh_.faces()) {
-        auto it = mesh_.cfv_iter(f);
-        const int a = (it++)->idx(), b = (it++)->idx(), c = it->idx();
-        faces_.push_back({a, b, c});
-    }
+    };
+    tbb::parallel_for(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& r) {
+        for (int i = r.begin(); i < r.end(); ++i) {
+            const VH v(i);
+            if (mesh_.status(v).deleted()) throw Error(o_.subject, "internal: rings built before the garbage collection");
+            pos_[i] = P(v);
+            int k = 0;
+            eachRingVertex(v, [&](int) { ++k; });
+            ringStart_[i + 1] = k;
+        }
+    });
+    for (int i = 0; i < n; ++i) ringStart_[i + 1] += ringStart_[i];
+    ring_.resize(static_cast<std::size_t>(ringStart_[n]));
+    faces_.resize(static_cast<std::size_t>(nFaces));
+    tbb::parallel_for(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& r) {
+        for (int i = r.begin(); i < r.end(); ++i) {
+            int at = ringStart_[i];
+            eachRingVertex(VH(i), [&](int w) { ring_[at++] = w; });
+        }
+    });
+    tbb::parallel_for(tbb::blocked_range<int>(0, nFaces), [&](const tbb::blocked_range<int>& r) {
+        for (int i = r.begin(); i < r.end(); ++i) {
+            auto it = mesh_.cfv_iter(FH(i));
+            const int a = (it++)->idx(), b = (it++)->idx(), c = it->idx();
+            faces_[i] = {a, b, c};
+        }
+    });
     // Greedy colouring: vertices of one colour share no edge, so a colour moves in parallel
     // with every ring fixed (deterministic for any thread count).
     std::vector<int> colour(n, -1);
