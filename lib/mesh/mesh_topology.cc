@@ -32,7 +32,7 @@ std::vector<int> triangleComponents(const TriangleMesh& mesh, int* count)
             const std::uint64_t a = std::uint32_t(mesh.triangles[t][k]), b = std::uint32_t(mesh.triangles[t][(k + 1) % 3]);
             edges.push_back({std::min(a, b) << 32 | std::max(a, b), int(t)});
         }
-    std::sort(edges.begin(), edges.end());
+    tbb::parallel_sort(edges.begin(), edges.end()); // pairs are distinct or equal: any sort gives one order
     for (std::size_t k = 1; k < edges.size(); ++k)
         if (edges[k].first == edges[k - 1].first) {
             const int a = findRoot(parent, edges[k].second), b = findRoot(parent, edges[k - 1].second);
