@@ -211,12 +211,12 @@ TEST(CliRun, EmDyadPresetOnThePhantom)
 
     // Rerun one stage: it alone runs; the earlier stages' files stay as they were.
     const auto labelsTime = fs::last_write_time(out + "/labels.vdb");
-    const auto surfaceTime = fs::last_write_time(out + "/ttubule_surface.off");
+    const auto surfaceTime = fs::last_write_time(out + "/ttubule_surface.ply");
     const CommandResult again = runMyomesh("run --preset em-dyad " + q(emPhantom() + "/image.mrc") + " -o " + q(out) +
                                            " --stage ttubule_surface --quiet");
     EXPECT_EQ(again.exitCode, 0) << again.err;
     EXPECT_EQ(fs::last_write_time(out + "/labels.vdb"), labelsTime);
-    EXPECT_NE(fs::last_write_time(out + "/ttubule_surface.off"), surfaceTime);
+    EXPECT_NE(fs::last_write_time(out + "/ttubule_surface.ply"), surfaceTime);
 }
 
 TEST(CliRun, LmNetworkPresetOnThePhantom)

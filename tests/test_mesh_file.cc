@@ -159,6 +159,32 @@ TEST(MeshFile, TextFormatsRoundTripExactly)
     }
 }
 
+TEST(MeshFile, PlyIsWrittenBinaryLittleEndian)
+{
+    // The header, then 3 doubles a vertex and (count, 3 indices, marker) a face, little-endian.
+    test::ScratchDir dir;
+    const TriangleMesh mesh = markedSphere();
+    writeMesh(dir.file("sphere.ply"), mesh);
+    const std::string bytes = slurp(dir.file("sphere.ply"));
+    ASSERT_EQ(bytes.rfind("ply\nformat binary_little_endian 1.0\n", 0), 0u);
+    const std::string end = "end_header\n";
+    const std::size_t body = bytes.find(end) + end.size();
+    ASSERT_EQ(bytes.size(), body + 24 * mesh.vertices.size() + 17 * mesh.triangles.size());
+    auto little = [&](std::size_t at, std::size_t size) {
+        std::uint64_t v = 0;
+        for (std::size_t k = 0; k < size; ++k) v |= std::uint64_t(static_cast<unsigned char>(bytes[at + k])) << (8 * k);
+        return v;
+    };
+    const std::uint64_t xBits = little(body + 24 * 5, 8); // vertex 5's x
+    double x;
+    std::memcpy(&x, &xBits, sizeof x);
+    EXPECT_EQ(x, mesh.vertices[5][0]);
+    const std::size_t face = body + 24 * mesh.vertices.size() + 17 * 7; // face 7
+    EXPECT_EQ(little(face, 1), 3u);
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(little(face + 1 + 4 * k, 4), std::uint64_t(mesh.triangles[7][k]));
+    EXPECT_EQ(std::int32_t(little(face + 13, 4)), mesh.markers[7]);
+}
+
 TEST(MeshFile, EmptyMeshRoundTrips)
 {
     test::ScratchDir dir;

@@ -1001,24 +1001,6 @@ void writeObj(TextWriter& out, const TriangleMesh& mesh, const MeshWriteOptions&
     for (const Triangle& t : mesh.triangles) out << "f " << t[0] + 1 << ' ' << t[1] + 1 << ' ' << t[2] + 1 << '\n';
 }
 
-void writePly(TextWriter& out, const TriangleMesh& mesh, const MeshWriteOptions& options)
-{
-    out << "ply\nformat ascii 1.0\ncomment " << oneLine(options.provenance.summary()) << "\ncomment "
-        << options.provenance.toJson() << "\n";
-    out << "element vertex " << mesh.vertices.size() << "\nproperty double x\nproperty double y\nproperty double z\n";
-    out << "element face " << mesh.triangles.size() << "\nproperty list uchar int vertex_indices\n";
-    const bool markers = !mesh.markers.empty();
-    if (markers) out << "property int marker\n";
-    out << "end_header\n";
-    for (const Vec3& v : mesh.vertices) out << v[0] << ' ' << v[1] << ' ' << v[2] << '\n';
-    for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
-        const Triangle& t = mesh.triangles[i];
-        out << "3 " << t[0] << ' ' << t[1] << ' ' << t[2];
-        if (markers) out << ' ' << mesh.markers[i];
-        out << '\n';
-    }
-}
-
 void writeVtk(TextWriter& out, const TriangleMesh& mesh, const MeshWriteOptions& options)
 {
     // The title line is the only comment the legacy format has (at most 255 characters).
@@ -1118,6 +1100,42 @@ void storeLittle(T v, unsigned char* out)
     std::memcpy(out, b, sizeof(T));
 }
 
+/// Binary little-endian PLY: doubles for the coordinates (exact), a face list of
+/// uchar-counted ints, and the markers as a face property when there are any.
+void writePlyBinary(const std::string& path, std::FILE* file, const TriangleMesh& mesh, const MeshWriteOptions& options)
+{
+    const bool markers = !mesh.markers.empty();
+    std::string header = "ply\nformat binary_little_endian 1.0\ncomment " + oneLine(options.provenance.summary()) +
+                         "\ncomment " + oneLine(options.provenance.toJson()) + "\n";
+    header += "element vertex " + std::to_string(mesh.vertices.size()) +
+              "\nproperty double x\nproperty double y\nproperty double z\n";
+    header += "element face " + std::to_string(mesh.triangles.size()) + "\nproperty list uchar int vertex_indices\n";
+    if (markers) header += "property int marker\n";
+    header += "end_header\n";
+    std::vector<unsigned char> chunk;
+    chunk.reserve(1 << 20);
+    auto flush = [&] {
+        if (!chunk.empty() && std::fwrite(chunk.data(), 1, chunk.size(), file) != chunk.size())
+            throw Error(path, "cannot write: " + systemErrorMessage(errno));
+        chunk.clear();
+    };
+    auto put = [&](auto v) {
+        unsigned char b[sizeof v];
+        storeLittle(v, b);
+        chunk.insert(chunk.end(), b, b + sizeof v);
+        if (chunk.size() >= (1 << 20) - 64) flush();
+    };
+    chunk.insert(chunk.end(), header.begin(), header.end());
+    for (const Vec3& v : mesh.vertices)
+        for (int k = 0; k < 3; ++k) put(double(v[k]));
+    for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
+        put(std::uint8_t(3));
+        for (int k = 0; k < 3; ++k) put(std::int32_t(mesh.triangles[i][k]));
+        if (markers) put(std::int32_t(mesh.markers[i]));
+    }
+    flush();
+}
+
 void writeStlBinary(const std::string& path, std::FILE* file, const TriangleMesh& mesh,
                     const MeshWriteOptions& options)
 {
@@ -1192,12 +1210,13 @@ void writeMesh(const std::string& path, const TriangleMesh& mesh, const MeshWrit
         if (!file) throw Error(path, "cannot write: " + systemErrorMessage(errno));
         if (format == MeshFormat::Stl) {
             writeStlBinary(path, file.get(), mesh, options);
+        } else if (format == MeshFormat::Ply) {
+            writePlyBinary(path, file.get(), mesh, options);
         } else {
             TextWriter out(path, file.get());
             switch (format) {
             case MeshFormat::Off: writeOff(out, mesh, options); break;
             case MeshFormat::Obj: writeObj(out, mesh, options); break;
-            case MeshFormat::Ply: writePly(out, mesh, options); break;
             case MeshFormat::Vtk: writeVtk(out, mesh, options); break;
             case MeshFormat::Mdl: writeMdl(out, mesh, options); break;
             default: break;

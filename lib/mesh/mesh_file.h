@@ -1,7 +1,8 @@
 #pragma once
 /// \file mesh_file.h
 /// Reading and writing surface meshes; the format follows the file extension:
-/// .off .obj .ply (ASCII and binary) .stl (ASCII and binary) .vtk (legacy polydata)
+/// .off .obj .ply (ASCII and binary; written binary little-endian, with double
+/// coordinates) .stl (ASCII and binary; written binary) .vtk (legacy polydata)
 /// .mdl (MCell polygon list; write only; coordinates in um as MCell expects).
 /// Writers are atomic (temporary file, then rename) and record provenance in a comment
 /// (OFF/OBJ/PLY/VTK/MDL) or the header (binary STL).

@@ -208,17 +208,17 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
             stage("jsr_density", "density", {"jsr.pqr"}, "jsr_density.vdb", {{"fit-to", "@labels.vdb"}, {"label", 2}}),
             // The improve stages count their input's self-intersections (beside their work): the
             // surface stages skip that count.
-            stage("ttubule_surface", "surface", {"ttubule_density.vdb"}, "ttubule_surface.off",
+            stage("ttubule_surface", "surface", {"ttubule_density.vdb"}, "ttubule_surface.ply",
                   {{"name", "ttubule"}, {"no-self-intersections", true}}),
             // Coarsening flat regions to twice the isosurface's mean edge keeps the volume
             // (0.01 %) and the angles and halves TetGen's work: 200 k tetrahedra instead of 325 k.
-            stage("ttubule_improve", "improve", {"ttubule_surface.off"}, "ttubule.off",
+            stage("ttubule_improve", "improve", {"ttubule_surface.ply"}, "ttubule.off",
                   {{"name", "ttubule"}, {"min-iterations", 3}, {"iterations", 4}, {"coarsen", 0.0}}),
             // Where the segmented jSR touches the T-tubule the two blob models overlap; the jSR
             // density fades out near the T-tubule's surface so that TetGen gets them apart.
-            stage("jsr_surface", "surface", {"jsr_density.vdb"}, "jsr_surface.off",
+            stage("jsr_surface", "surface", {"jsr_density.vdb"}, "jsr_surface.ply",
                   {{"name", "jsr"}, {"outside", "@ttubule.off"}, {"no-self-intersections", true}}),
-            stage("jsr_improve", "improve", {"jsr_surface.off"}, "jsr.off",
+            stage("jsr_improve", "improve", {"jsr_surface.ply"}, "jsr.off",
                   {{"name", "jsr"}, {"min-iterations", 3}, {"iterations", 4}, {"coarsen", 0.0}}),
             stage("ttubule_mdl", "convert", {"ttubule.off"}, "ttubule.mdl", {{"name", "ttubule"}}),
             stage("jsr_mdl", "convert", {"jsr.off"}, "jsr.mdl", {{"name", "jsr"}}),
@@ -245,14 +245,14 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
             // 40 nm voxels: a 250 nm tube is 6 voxels across (at 59 nm its volume is 2-3 % short).
             stage("density", "density", {"network.pqr"}, "network_density.vdb", {{"voxel-size", 40.0}}),
             // improve counts the isosurface's self-intersections beside its iterations (see em-dyad).
-            stage("surface", "surface", {"network_density.vdb"}, "network_surface.off",
+            stage("surface", "surface", {"network_density.vdb"}, "network_surface.ply",
                   {{"name", "ttubule"}, {"no-self-intersections", true}}),
             // Coarsening to edges of up to 150 nm where the surface bends by at most 25 degrees
             // (each collapse departs at most 15 nm from the faces it replaces) cuts the paper-sized
             // network's triangles 4.2x and TetGen's time by a third: volume -6e-5, area +0.75 %, mean
             // departure from the isosurface 2.2 nm, largest 16 nm, a quarter of a 59 nm voxel.
             // With 100 nm: 2.8x, area +0.37 %, largest departure 10 nm (docs/pipeline.md).
-            stage("improve", "improve", {"network_surface.off"}, "network.off",
+            stage("improve", "improve", {"network_surface.ply"}, "network.off",
                   {{"name", "ttubule"}, {"min-iterations", 3}, {"iterations", 6}, {"coarsen", 150.0}, {"coarsen-flatness", 25.0}}),
             stage("mdl", "convert", {"network.off"}, "network.mdl", {{"name", "ttubule"}}),
             // Section 3.2 / Fig. 4G-H: tetrahedra between the bounding sphere and the network, the
