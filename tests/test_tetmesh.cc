@@ -381,6 +381,52 @@ TEST(Tetmesh, HoleVersusRegionAndNesting)
     }
 }
 
+TEST(Tetmesh, OneRegionIsLabelledWithoutTetgensFlood)
+{
+    // A hole in the bound: one region, so no A; the mesh and labels as TetGen's flood gives.
+    const TriangleMesh tubule = torusMesh({0, 0, 0}, 1500, 400, 48, 24);
+    TetrahedralizeOptions o;
+    o.surfaces.push_back(surface(tubule, "tubule", SurfaceInterior::Hole));
+    const TetgenPlc plc = buildTetgenPlc(o);
+    EXPECT_EQ(tetgenSwitches(o, plc).find('A'), std::string::npos);
+    TetMeshReport report, flooded;
+    const TetMesh mesh = tetrahedralizeSurfaces(o, &report);
+    TetrahedralizeOptions withFlood = o;
+    withFlood.extraSwitches = "A";
+    const TetMesh reference = tetrahedralizeSurfaces(withFlood, &flooded);
+    ASSERT_EQ(mesh.tetrahedra, reference.tetrahedra);
+    EXPECT_EQ(mesh.points, reference.points);
+    EXPECT_EQ(mesh.regions, reference.regions);
+    ASSERT_EQ(report.regions.size(), 1u);
+    EXPECT_EQ(report.regions[0].id, 1);
+    const double outer = enclosedVolume(expectedBoundSphere(o.surfaces, 2.0, 3)), vt = enclosedVolume(tubule);
+    EXPECT_NEAR(report.volume, outer - vt, 1e-9 * outer);
+
+    // A hole surface of two spheres: its seed empties one, the other is a pocket no seed
+    // reaches. The volume says so, and TetGen's flood (run again) labels the pocket as it
+    // does any unmarked region: with the next free number.
+    TriangleMesh two = sphereMesh({-1500, 0, 0}, 600, 2);
+    const TriangleMesh second = sphereMesh({1500, 0, 0}, 500, 2);
+    const int offset = static_cast<int>(two.vertices.size());
+    two.vertices.insert(two.vertices.end(), second.vertices.begin(), second.vertices.end());
+    for (Triangle t : second.triangles) two.triangles.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
+    TetrahedralizeOptions p;
+    p.surfaces.push_back(surface(two, "two", SurfaceInterior::Hole));
+    TetMeshReport pocket, pocketFlooded;
+    const TetMesh pocketMesh = tetrahedralizeSurfaces(p, &pocket);
+    TetrahedralizeOptions pWithFlood = p;
+    pWithFlood.extraSwitches = "A";
+    const TetMesh pocketReference = tetrahedralizeSurfaces(pWithFlood, &pocketFlooded);
+    EXPECT_EQ(pocketMesh.regions, pocketReference.regions);
+    ASSERT_EQ(pocket.regions.size(), 2u);
+    EXPECT_EQ(pocket.regions[0].id, 1);
+    const double v1 = enclosedVolume(sphereMesh({-1500, 0, 0}, 600, 2)), v2 = enclosedVolume(second);
+    const double inPocket = pocket.regions[1].volume;
+    EXPECT_TRUE(std::abs(inPocket - v1) < 1e-9 * v1 || std::abs(inPocket - v2) < 1e-9 * v2) << inPocket;
+    const double pocketOuter = enclosedVolume(expectedBoundSphere(p.surfaces, 2.0, 3));
+    EXPECT_NEAR(regionVolume(pocket, 1), pocketOuter - v1 - v2, 1e-9 * pocketOuter);
+}
+
 TEST(Tetmesh, NoBoundMeshesTheInside)
 {
     TetrahedralizeOptions o;

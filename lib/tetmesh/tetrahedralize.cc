@@ -599,11 +599,11 @@ TetgenPlc buildTetgenPlc(const TetrahedralizeOptions& options, bool checkCrossin
             const bool isBound = i == n;
             const Vec3 seed = seedInside(*meshes[i], childrenOf(isBound ? -1 : static_cast<int>(i)), surfaceName(options, i));
             if (isBound) {
-                plc.regions.push_back({seed, options.boundRegion, options.boundMaxVolume});
+                plc.regions.push_back({seed, options.boundRegion, options.boundMaxVolume, static_cast<int>(i)});
             } else {
                 const TetSurface& s = options.surfaces[i];
                 if (s.interior == SurfaceInterior::Hole) plc.holes.push_back(seed);
-                else plc.regions.push_back({seed, s.region ? s.region : static_cast<int>(i) + 2, s.maxVolume});
+                else plc.regions.push_back({seed, s.region ? s.region : static_cast<int>(i) + 2, s.maxVolume, static_cast<int>(i)});
             }
         }
     } catch (const Error&) {
@@ -621,7 +621,9 @@ std::string tetgenSwitches(const TetrahedralizeOptions& options, const TetgenPlc
         std::snprintf(buffer, sizeof buffer, "%.9g", v);
         return std::string(buffer);
     };
-    std::string s = "pzAQ";
+    // One region without a volume bound: runTetgen labels it (and checks by volume).
+    const bool attributes = plc.regions.size() != 1 || plc.regions[0].maxVolume > 0;
+    std::string s = attributes ? "pzAQ" : "pzQ";
     if (options.minDihedralDeg < 0 || options.minDihedralDeg >= 70.5)
         throw Error("--min-dihedral", "must be between 0 and 70.5 degrees (a regular tetrahedron's angle)");
     if (options.optMaxDihedralDeg < 0 || options.optMaxDihedralDeg >= 180)
@@ -826,6 +828,29 @@ private:
 
 } // namespace
 
+namespace {
+
+/// The volume TetGen should mesh for the PLC's one region: inside the surface holding its
+/// seed, less the surfaces nested directly in that one (holes, when there is no other region).
+double singleRegionVolume(const TetgenPlc& plc)
+{
+    const int outer = plc.regions[0].surface;
+    const int surfaces = static_cast<int>(plc.parent.size());
+    double volume = 0;
+    for (std::size_t f = 0; f < plc.facets.size(); ++f) {
+        const int s = plc.facetSurface[f];
+        const int parentOf = s < surfaces ? plc.parent[s] : -2; // the bound has no parent
+        const bool inside = outer == surfaces ? parentOf == -1 : parentOf == outer;
+        if (s != outer && !inside) continue;
+        const Triangle& t = plc.facets[f];
+        const double v = OpenMesh::dot(plc.points[t[0]], OpenMesh::cross(plc.points[t[1]], plc.points[t[2]])) / 6;
+        volume += s == outer ? v : -v; // facets are wound outward of their surface
+    }
+    return volume;
+}
+
+} // namespace
+
 TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double timeLimitSeconds,
                   const std::string& subject, ChildFault fault, double* seconds,
                   const std::function<void()>& whileRunning)
@@ -986,13 +1011,28 @@ TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double time
     std::vector<double> attributes(static_cast<std::size_t>(nattr * nt));
     reader.bytes(attributes.data(), attributes.size() * sizeof(double));
     mesh.regions.assign(static_cast<std::size_t>(nt), 0);
+    double meshVolume = 0;
     for (std::int64_t t = 0; t < nt; ++t) {
         Tetrahedron& tet = mesh.tetrahedra[t];
         for (int v : tet)
             if (v < 0 || v >= np) throw Error(subject, "TetGen returned a tetrahedron with a bad vertex index");
-        if (tetrahedronVolume(mesh.points[tet[0]], mesh.points[tet[1]], mesh.points[tet[2]], mesh.points[tet[3]]) < 0)
-            std::swap(tet[2], tet[3]);
+        const double volume = tetrahedronVolume(mesh.points[tet[0]], mesh.points[tet[1]], mesh.points[tet[2]], mesh.points[tet[3]]);
+        if (volume < 0) std::swap(tet[2], tet[3]);
+        meshVolume += std::abs(volume);
         if (nattr > 0) mesh.regions[t] = static_cast<int>(std::lround(attributes[nattr * t]));
+    }
+    if (switches.find('A') == std::string::npos && plc.regions.size() == 1) {
+        const double expected = singleRegionVolume(plc);
+        // Both sums are of the same facets' volumes: rounding only, far below any pocket.
+        if (!(std::abs(meshVolume - expected) <= 1e-11 * expected)) {
+            double again = 0;
+            std::string withAttributes = switches;
+            withAttributes.insert(withAttributes.find('p') + 1, "A");
+            TetMesh labelled = runTetgen(plc, withAttributes, timeLimitSeconds, subject, fault, &again);
+            if (seconds) *seconds += again;
+            return labelled;
+        }
+        std::fill(mesh.regions.begin(), mesh.regions.end(), plc.regions[0].id);
     }
     std::vector<Triangle> faces(static_cast<std::size_t>(nf));
     std::vector<int> facetIds(static_cast<std::size_t>(nf));

@@ -73,6 +73,7 @@ struct TetgenPlc {
         Vec3 point;
         int id = 0;
         double maxVolume = 0;
+        int surface = -1; ///< the surface it lies in (surfaces.size() for the bound)
     };
     std::vector<Vec3> points;
     std::vector<Triangle> facets;   ///< wound outward of the surface they belong to
@@ -96,15 +97,20 @@ TetgenPlc buildTetgenPlc(const TetrahedralizeOptions& options, bool checkCrossin
 /// included) intersect: a surface itself, two surfaces, or a surface and the bound.
 void checkTetgenPlcCrossings(const TetgenPlc& plc, const TetrahedralizeOptions& options);
 
-/// TetGen's switches for \p options: p (PLC), z (zero-based), A (region attributes),
-/// q ratio/dihedral, o/max dihedral, a (global and per region), Y, Q (quiet).
+/// TetGen's switches for \p options: p (PLC), z (zero-based), A (region attributes; not for
+/// a single region without a volume bound, see runTetgen), q ratio/dihedral, o/max
+/// dihedral, a (global and per region), Y, Q (quiet).
 std::string tetgenSwitches(const TetrahedralizeOptions& options, const TetgenPlc& plc);
 
 /// Runs TetGen on \p plc with \p switches in a child process; kills it after
 /// \p timeLimitSeconds (0: none). Throws Error(subject, ...) for TetGen's error codes,
 /// signals, exits and the time limit. \p whileRunning, when given, runs in this process
 /// while TetGen runs (TetGen uses one core); an exception from it kills TetGen and is
-/// rethrown.
+/// rethrown. Without A in \p switches and with one region in the PLC, every tetrahedron
+/// gets that region's id (TetGen's flood of the attributes costs about 5 % of its time)
+/// when the mesh's volume is the region's (the surface around its seed less those nested
+/// in it); otherwise TetGen runs again with A, which numbers a pocket that no seed reaches
+/// after the given regions.
 TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double timeLimitSeconds,
                   const std::string& subject, ChildFault fault = ChildFault::None, double* seconds = nullptr,
                   const std::function<void()>& whileRunning = {});
