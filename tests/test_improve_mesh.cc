@@ -707,6 +707,18 @@ TEST(ImproveMesh, NearbySheetsDoNotIntersect)
                 bad.selfIntersections, report.intersectionRepairs, report.verticesReverted,
                 report.intersectionRollbacks, report.minAngleAfter);
 
+    // The redo starts from the input rebuilt; with refinement (here splitting nothing) from
+    // a copy of the half-edge mesh: the same start, so the same result.
+    TriangleMesh copied = input;
+    ImproveOptions refineNothing = options;
+    refineNothing.refine = true;
+    refineNothing.refineEdgeLength = 1e9;
+    const ImproveReport fromCopy = improveMesh(copied, refineNothing);
+    EXPECT_TRUE(fromCopy.checkedEachIteration);
+    EXPECT_EQ(fromCopy.edgesSplit, 0u);
+    ASSERT_EQ(copied.triangles, mesh.triangles);
+    EXPECT_EQ(copied.vertices, mesh.vertices);
+
     // Deterministic with the repairs as well.
     TriangleMesh one = input, two = input;
     {

@@ -203,9 +203,27 @@ bool keepsInput(const ImproveOptions& o) { return o.measureDeparture && o.repair
 /// The working state: the half-edge mesh plus per-pass flat arrays for the parallel parts.
 class Improver {
 public:
-    Improver(const TriangleMesh& input, const ImproveOptions& options) : o_(options)
+    Improver(const TriangleMesh& input, const ImproveOptions& options) : o_(options), source_(input)
     {
         scale_ = {options.targetMinAngleDeg * kDeg, options.targetMaxAngleDeg * kDeg};
+        build(input);
+    }
+
+    ImproveReport run();
+    void output(TriangleMesh& mesh, bool withMarkers);
+    /// The input's surface and its tree, when the guard kept them for the departure
+    /// (keepsInput); null otherwise.
+    void takeInput(std::unique_ptr<TriangleMesh>& input, std::unique_ptr<TriangleBvh>& tree)
+    {
+        input = std::move(input_);
+        tree = std::move(inputTree_);
+    }
+
+private:
+    /// mesh_ made afresh from \p input's used vertices and its triangles (with markers).
+    void build(const TriangleMesh& input)
+    {
+        mesh_ = HalfEdgeMesh();
         mesh_.add_property(marker_);
         mesh_.add_property(prev_);
         std::vector<VH> handle(input.vertices.size());
@@ -223,18 +241,6 @@ public:
             mesh_.property(marker_, f) = input.markers.empty() ? 0 : input.markers[i];
         }
     }
-
-    ImproveReport run();
-    void output(TriangleMesh& mesh, bool withMarkers);
-    /// The input's surface and its tree, when the guard kept them for the departure
-    /// (keepsInput); null otherwise.
-    void takeInput(std::unique_ptr<TriangleMesh>& input, std::unique_ptr<TriangleBvh>& tree)
-    {
-        input = std::move(input_);
-        tree = std::move(inputTree_);
-    }
-
-private:
     /// The iterations and the final flip pass; \p guard: check (and repair) the
     /// self-intersections after each of them.
     void iterate(ImproveReport& report, bool guard);
@@ -312,6 +318,7 @@ private:
     }
 
     const ImproveOptions& o_;
+    const TriangleMesh& source_; ///< the input (unchanged until output): the start, rebuilt
     AngleScale scale_;
     HalfEdgeMesh mesh_;
     OpenMesh::FPropHandleT<int> marker_;
@@ -1117,7 +1124,10 @@ ImproveReport Improver::run()
             if (keepsInput(o_)) inputTree_ = std::move(tree); // else freed now, not after the iterations
             return count;
         });
-        good_ = mesh_;
+        // The start to come back to: the input rebuilt, or after refinement a copy (an
+        // OpenMesh copy costs 0.5 s on a million triangles, a rebuild as much; both only
+        // when the iterations are redone).
+        if (o_.refine) good_ = mesh_;
         // Optimistic first: checking after every iteration costs a quarter of the run, and
         // on most surfaces no iteration adds an intersection. Only when the end result has
         // more than the input are the iterations redone from the start, each one checked
@@ -1131,7 +1141,8 @@ ImproveReport Improver::run()
         if (found <= allowedIntersections_) {
             intersections_ = found;
         } else {
-            mesh_ = good_;
+            if (o_.refine) mesh_ = good_;
+            else build(source_), good_ = mesh_;
             buildRings();
             report = start;
             report.checkedEachIteration = true;

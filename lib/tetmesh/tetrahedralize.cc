@@ -826,10 +826,6 @@ private:
     std::size_t pos_ = 0;
 };
 
-} // namespace
-
-namespace {
-
 /// The volume TetGen should mesh for the PLC's one region: inside the surface holding its
 /// seed, less the surfaces nested directly in that one (holes, when there is no other region).
 double singleRegionVolume(const TetgenPlc& plc)
@@ -1023,7 +1019,7 @@ TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double time
     }
     if (switches.find('A') == std::string::npos && plc.regions.size() == 1) {
         const double expected = singleRegionVolume(plc);
-        // Both sums are of the same facets' volumes: rounding only, far below any pocket.
+        // The tetrahedra fill what the facets bound: equal but for rounding, far below any pocket.
         if (!(std::abs(meshVolume - expected) <= 1e-11 * expected)) {
             double again = 0;
             std::string withAttributes = switches;
