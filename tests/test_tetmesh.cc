@@ -389,14 +389,19 @@ TEST(Tetmesh, OneRegionIsLabelledWithoutTetgensFlood)
     o.surfaces.push_back(surface(tubule, "tubule", SurfaceInterior::Hole));
     const TetgenPlc plc = buildTetgenPlc(o);
     EXPECT_EQ(tetgenSwitches(o, plc).find('A'), std::string::npos);
-    TetMeshReport report, flooded;
-    const TetMesh mesh = tetrahedralizeSurfaces(o, &report);
-    TetrahedralizeOptions withFlood = o;
-    withFlood.extraSwitches = "A";
-    const TetMesh reference = tetrahedralizeSurfaces(withFlood, &flooded);
-    ASSERT_EQ(mesh.tetrahedra, reference.tetrahedra);
-    EXPECT_EQ(mesh.points, reference.points);
-    EXPECT_EQ(mesh.regions, reference.regions);
+    // Each case beside TetGen's own flood (A among the extra switches).
+    auto expectAsFlooded = [](const TetrahedralizeOptions& options, TetMeshReport& report) {
+        const TetMesh mesh = tetrahedralizeSurfaces(options, &report);
+        TetrahedralizeOptions flood = options;
+        flood.extraSwitches = "A";
+        TetMeshReport ignored;
+        const TetMesh reference = tetrahedralizeSurfaces(flood, &ignored);
+        ASSERT_EQ(mesh.tetrahedra, reference.tetrahedra);
+        EXPECT_EQ(mesh.points, reference.points);
+        EXPECT_EQ(mesh.regions, reference.regions);
+    };
+    TetMeshReport report;
+    expectAsFlooded(o, report);
     ASSERT_EQ(report.regions.size(), 1u);
     EXPECT_EQ(report.regions[0].id, 1);
     const double outer = enclosedVolume(expectedBoundSphere(o.surfaces, 2.0, 3)), vt = enclosedVolume(tubule);
@@ -412,12 +417,8 @@ TEST(Tetmesh, OneRegionIsLabelledWithoutTetgensFlood)
     for (Triangle t : second.triangles) two.triangles.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
     TetrahedralizeOptions p;
     p.surfaces.push_back(surface(two, "two", SurfaceInterior::Hole));
-    TetMeshReport pocket, pocketFlooded;
-    const TetMesh pocketMesh = tetrahedralizeSurfaces(p, &pocket);
-    TetrahedralizeOptions pWithFlood = p;
-    pWithFlood.extraSwitches = "A";
-    const TetMesh pocketReference = tetrahedralizeSurfaces(pWithFlood, &pocketFlooded);
-    EXPECT_EQ(pocketMesh.regions, pocketReference.regions);
+    TetMeshReport pocket;
+    expectAsFlooded(p, pocket);
     ASSERT_EQ(pocket.regions.size(), 2u);
     EXPECT_EQ(pocket.regions[0].id, 1);
     const double v1 = enclosedVolume(sphereMesh({-1500, 0, 0}, 600, 2)), v2 = enclosedVolume(second);
