@@ -402,6 +402,9 @@ TEST(Tetmesh, OneRegionIsLabelledWithoutTetgensFlood)
     };
     TetMeshReport report;
     expectAsFlooded(o, report);
+    TetgenRun run;
+    runTetgen(plc, tetgenSwitches(o, plc), 60, "torus", ChildFault::None, &run);
+    EXPECT_EQ(run.switches, tetgenSwitches(o, plc)); // one run: the volume matched
     ASSERT_EQ(report.regions.size(), 1u);
     EXPECT_EQ(report.regions[0].id, 1);
     const double outer = enclosedVolume(expectedBoundSphere(o.surfaces, 2.0, 3)), vt = enclosedVolume(tubule);
@@ -419,6 +422,14 @@ TEST(Tetmesh, OneRegionIsLabelledWithoutTetgensFlood)
     p.surfaces.push_back(surface(two, "two", SurfaceInterior::Hole));
     TetMeshReport pocket;
     expectAsFlooded(p, pocket);
+    // The run reports the switches TetGen last ran with: the second run's, with A.
+    const TetgenPlc pocketPlc = buildTetgenPlc(p);
+    const std::string requested = tetgenSwitches(p, pocketPlc);
+    EXPECT_EQ(requested.find('A'), std::string::npos);
+    TetgenRun pocketRun;
+    runTetgen(pocketPlc, requested, 60, "pocket", ChildFault::None, &pocketRun);
+    EXPECT_EQ(pocketRun.switches, "pzAQ" + requested.substr(3));
+    EXPECT_GT(pocketRun.seconds, 0.0);
     ASSERT_EQ(pocket.regions.size(), 2u);
     EXPECT_EQ(pocket.regions[0].id, 1);
     const double v1 = enclosedVolume(sphereMesh({-1500, 0, 0}, 600, 2)), v2 = enclosedVolume(second);

@@ -848,7 +848,7 @@ double singleRegionVolume(const TetgenPlc& plc)
 } // namespace
 
 TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double timeLimitSeconds,
-                  const std::string& subject, ChildFault fault, double* seconds,
+                  const std::string& subject, ChildFault fault, TetgenRun* run,
                   const std::function<void()>& whileRunning)
 {
     int result[2], log[2];
@@ -908,8 +908,7 @@ TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double time
     bool timedOut = false;
     pollfd fds[2] = {{result[0], POLLIN, 0}, {log[0], POLLIN, 0}};
     int open = 2;
-    std::vector<char> bufferStore(1 << 20);
-    char* buffer = bufferStore.data();
+    std::vector<char> buffer(1 << 20);
     auto remainingMs = [&]() -> int {
         if (timeLimitSeconds <= 0) return -1;
         const double left = timeLimitSeconds - std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -926,7 +925,7 @@ TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double time
         if (ready == 0) continue; // the next remainingMs() reports the timeout
         for (int k = 0; k < 2; ++k) {
             if (fds[k].fd < 0 || !(fds[k].revents & (POLLIN | POLLHUP | POLLERR))) continue;
-            const ssize_t got = ::read(fds[k].fd, buffer, bufferStore.size());
+            const ssize_t got = ::read(fds[k].fd, buffer.data(), buffer.size());
             if (got < 0 && errno == EINTR) continue;
             if (got <= 0) {
                 ::close(fds[k].fd);
@@ -934,7 +933,7 @@ TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double time
                 --open;
             } else if (k == 0) {
                 const std::size_t before = data.size();
-                data.insert(data.end(), buffer, buffer + got);
+                data.insert(data.end(), buffer.data(), buffer.data() + got);
                 // Once the counts are in, room for the whole result: no regrowing (and
                 // faulting in) of the buffer as 30 MB arrive.
                 constexpr std::size_t kHeader = sizeof(std::uint32_t) + 5 * sizeof(std::int64_t);
@@ -949,7 +948,7 @@ TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double time
                                      std::size_t(c[1] * c[3]) * sizeof(double) + std::size_t(c[4]) * 4 * sizeof(int));
                 }
             } else {
-                output.append(buffer, static_cast<std::size_t>(got));
+                output.append(buffer.data(), static_cast<std::size_t>(got));
                 if (output.size() > 8192) output.erase(0, output.size() - 8192);
             }
         }
@@ -959,7 +958,10 @@ TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double time
     if (timedOut) ::kill(pid, SIGKILL);
     int status = 0;
     while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {}
-    if (seconds) *seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (run) {
+        run->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        run->switches = switches;
+    }
 
     if (timedOut) {
         char limit[32];
@@ -1021,11 +1023,11 @@ TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double time
         const double expected = singleRegionVolume(plc);
         // The tetrahedra fill what the facets bound: equal but for rounding, far below any pocket.
         if (!(std::abs(meshVolume - expected) <= 1e-11 * expected)) {
-            double again = 0;
+            TetgenRun again;
             std::string withAttributes = switches;
-            withAttributes.insert(withAttributes.find('p') + 1, "A");
+            withAttributes.insert(switches.rfind("pz", 0) == 0 ? 2 : 0, "A"); // "pzAQ...", as tetgenSwitches writes it
             TetMesh labelled = runTetgen(plc, withAttributes, timeLimitSeconds, subject, fault, &again);
-            if (seconds) *seconds += again;
+            if (run) run->seconds += again.seconds, run->switches = again.switches;
             return labelled;
         }
         std::fill(mesh.regions.begin(), mesh.regions.end(), plc.regions[0].id);
@@ -1056,15 +1058,15 @@ TetMesh tetrahedralizeSurfaces(const TetrahedralizeOptions& options, TetMeshRepo
 {
     const TetgenPlc plc = buildTetgenPlc(options, false);
     const std::string switches = tetgenSwitches(options, plc);
-    double seconds = 0;
-    TetMesh mesh = runTetgen(plc, switches, options.timeLimitSeconds, options.subject, options.childFault, &seconds,
+    TetgenRun run;
+    TetMesh mesh = runTetgen(plc, switches, options.timeLimitSeconds, options.subject, options.childFault, &run,
                              [&] { checkTetgenPlcCrossings(plc, options); });
     if (mesh.tetrahedra.empty()) throw Error(options.subject, "TetGen produced no tetrahedra");
     SliverSmoothing smoothing;
     if (options.smoothSlivers) smoothing = improveSmallDihedrals(mesh, options.minDihedralDeg);
     if (report) {
         *report = computeTetMeshReport(mesh);
-        report->seconds = seconds;
+        report->seconds = run.seconds;
         recordSliverSmoothing(*report, smoothing, options.smoothSlivers ? options.minDihedralDeg : 0.0);
     }
     return mesh;

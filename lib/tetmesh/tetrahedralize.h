@@ -111,8 +111,14 @@ std::string tetgenSwitches(const TetrahedralizeOptions& options, const TetgenPlc
 /// when the mesh's volume is the region's (the surface around its seed less those nested
 /// in it); otherwise TetGen runs again with A, which numbers a pocket that no seed reaches
 /// after the given regions.
+/// \p run, when given, receives TetGen's wall time (the child process included) and the
+/// switches it ran with (\p switches, or with A after such a second run).
+struct TetgenRun {
+    double seconds = 0;
+    std::string switches;
+};
 TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double timeLimitSeconds,
-                  const std::string& subject, ChildFault fault = ChildFault::None, double* seconds = nullptr,
+                  const std::string& subject, ChildFault fault = ChildFault::None, TetgenRun* run = nullptr,
                   const std::function<void()>& whileRunning = {});
 
 /// What improveSmallDihedrals did.

@@ -83,9 +83,11 @@ void runTetmesh(const TetmeshArgs& args, const CommonFlags& flags)
     write.provenance.parameters["tetgen_switches"] = switches;
     if (!args.polyPath.empty()) writeTetgenPoly(args.polyPath, plc, write.provenance);
 
-    double seconds = 0;
-    TetMesh mesh = runTetgen(plc, switches, options.timeLimitSeconds, options.subject, ChildFault::None, &seconds,
+    TetgenRun run;
+    TetMesh mesh = runTetgen(plc, switches, options.timeLimitSeconds, options.subject, ChildFault::None, &run,
                              [&] { if (checkBeside) checkTetgenPlcCrossings(plc, options); });
+    write.provenance.parameters["tetgen_switches"] = run.switches; // with A if TetGen had to label a pocket
+    const double seconds = run.seconds;
     if (mesh.tetrahedra.empty()) throw Error(args.output, "TetGen produced no tetrahedra");
     SliverSmoothing smoothing;
     if (options.smoothSlivers) smoothing = improveSmallDihedrals(mesh, options.minDihedralDeg);
@@ -98,14 +100,14 @@ void runTetmesh(const TetmeshArgs& args, const CommonFlags& flags)
     nlohmann::json j = tetMeshReportJson(report);
     j["output"] = args.output;
     j["outputs"] = tetMeshOutputPaths(args.output);
-    j["switches"] = switches;
+    j["switches"] = run.switches;
     j["tetrahedra_per_second"] = seconds > 0 ? static_cast<double>(report.tetrahedra) / seconds : 0.0;
     if (!args.polyPath.empty()) j["poly"] = args.polyPath;
     if (flags.json) printJson(j);
     else if (!isQuiet()) {
         std::cerr << "wrote " << args.output << ": " << report.tetrahedra << " tetrahedra, " << report.points
                   << " points, dihedral angles " << report.minDihedralDeg << " to " << report.maxDihedralDeg << " deg, "
-                  << seconds << " s (TetGen -" << switches << ")\n";
+                  << seconds << " s (TetGen -" << run.switches << ")\n";
         for (const TetRegionReport& r : report.regions)
             std::cerr << "  region " << r.id << ": " << r.tetrahedra << " tetrahedra, " << r.volume << " nm^3\n";
     }
