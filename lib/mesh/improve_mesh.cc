@@ -1112,7 +1112,7 @@ ImproveReport Improver::run()
 
     if (o_.refine) report.edgesSplit = refinePass();
     if (o_.repairSelfIntersections) {
-        buildRings();
+        if (o_.refine) buildRings(); // else the rings above are the input's
         // The input's count is needed only at the end: it runs beside the iterations, whose
         // topology passes leave all but one core idle. Its tree is kept for the departure.
         input_ = std::make_unique<TriangleMesh>();
