@@ -585,7 +585,10 @@ private:
         bucket.resize(kept);
         std::sort(bucket.begin(), bucket.end());
         run_.swap(bucket);
-        bucket.clear();
+        // The old run's storage is freed, not left to the bucket: a bucket gets no entries
+        // after its turn until the window moves on, and 4096 buckets each keeping the size of
+        // a run held 0.8 GB on a 44 M-voxel stack.
+        std::vector<std::uint64_t>().swap(bucket);
         next_ = 0;
         for (std::size_t i = 0; i < 2 * kAhead && i < run_.size(); ++i) probe_.prefetchCell(run_[i]);
         for (std::size_t i = 0; i < kAhead && i < run_.size(); ++i) probe_.prefetch(run_[i]);
@@ -616,6 +619,7 @@ private:
                 else far_[kept++] = k;
             }
             far_.resize(kept);
+            if (far_.capacity() > 4 * kept + 4096) far_.shrink_to_fit();
         }
     }
 
