@@ -1,6 +1,7 @@
 #include "mesh/improve_mesh.h"
 
 #include "core/error.h"
+#include "mesh/collect_garbage.h"
 #include "mesh/mesh_quality.h"
 #include "mesh/triangle_bvh.h"
 
@@ -491,7 +492,7 @@ std::size_t Improver::collapseNeedles(double shortFactor)
         mesh_.set_point(keep, bestP);
         ++collapses;
     }
-    if (collapses) mesh_.garbage_collection();
+    if (collapses) collectGarbage(mesh_, prev_, marker_);
     return collapses;
 }
 
@@ -661,7 +662,7 @@ std::size_t Improver::coarsenPass(double maxEdge)
     std::vector<std::pair<double, HH>> out;
     for (int i : deferred)
         if (collapseVertex(VH(i), out)) ++removed;
-    if (removed) mesh_.garbage_collection();
+    if (removed) collectGarbage(mesh_, prev_, marker_);
     return removed;
 }
 
@@ -1217,7 +1218,7 @@ void Improver::iterate(ImproveReport& report, bool guard)
 
 void Improver::output(TriangleMesh& mesh, bool withMarkers)
 {
-    mesh_.garbage_collection();
+    collectGarbage(mesh_, prev_, marker_);
     mesh.vertices.resize(mesh_.n_vertices());
     for (VH v : mesh_.vertices()) mesh.vertices[v.idx()] = P(v);
     mesh.triangles.clear();
