@@ -609,6 +609,42 @@ TEST(TetmeshErrors, CrossingsFoundBesideTetgenStopIt)
     EXPECT_GT(tetrahedralizeSurfaces(o, &report).tetrahedra.size(), 0u);
 }
 
+TEST(TetmeshErrors, StepsSeeOnlyGoodInputAndTheSwitchesRun)
+{
+    // With a step before TetGen (the CLI's .poly) the crossings are checked first: a crossing
+    // input never reaches it. Otherwise both steps get the PLC's switches and the mesh.
+    TetrahedralizeOptions o;
+    o.surfaces.push_back(surface(sphereMesh({0, 0, 0}, 1000, 2), "a.off"));
+    o.surfaces.push_back(surface(sphereMesh({1200, 0, 0}, 1000, 2), "b.off"));
+    int before = 0, beside = 0;
+    std::string seenBefore, seenBeside;
+    std::size_t tetrahedraBeside = 0;
+    TetrahedralizeSteps steps;
+    steps.beforeTetgen = [&](const TetgenPlc&, const std::string& switches) { ++before, seenBefore = switches; };
+    steps.besideReport = [&](const TetMesh& mesh, const std::string& switches) {
+        ++beside, seenBeside = switches, tetrahedraBeside = mesh.tetrahedra.size();
+    };
+    try {
+        tetrahedralizeSurfaces(o, nullptr, nullptr, steps);
+        ADD_FAILURE() << "crossing surfaces were meshed";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("crosses b.off"), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(before, 0);
+    EXPECT_EQ(beside, 0);
+    o.surfaces[1] = surface(sphereMesh({3000, 0, 0}, 1000, 2), "b.off");
+    TetMeshReport report;
+    TetgenRun run;
+    const TetMesh mesh = tetrahedralizeSurfaces(o, &report, &run, steps);
+    EXPECT_EQ(before, 1);
+    EXPECT_EQ(beside, 1);
+    EXPECT_EQ(seenBefore, tetgenSwitches(o, buildTetgenPlc(o)));
+    EXPECT_EQ(seenBeside, run.switches);
+    EXPECT_EQ(tetrahedraBeside, mesh.tetrahedra.size());
+    EXPECT_EQ(report.tetrahedra, mesh.tetrahedra.size());
+    EXPECT_EQ(report.seconds, run.seconds);
+}
+
 TEST(TetmeshErrors, BoundTooSmall)
 {
     TetrahedralizeOptions o;

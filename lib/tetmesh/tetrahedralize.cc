@@ -5,6 +5,7 @@
 #include "mesh/shape_meshes.h"
 
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 #include <tbb/parallel_sort.h>
 #include <tetgen.h>
 
@@ -1054,19 +1055,27 @@ TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double time
     return mesh;
 }
 
-TetMesh tetrahedralizeSurfaces(const TetrahedralizeOptions& options, TetMeshReport* report)
+TetMesh tetrahedralizeSurfaces(const TetrahedralizeOptions& options, TetMeshReport* report, TetgenRun* run,
+                               const TetrahedralizeSteps& steps)
 {
-    const TetgenPlc plc = buildTetgenPlc(options, false);
+    const bool checkBefore = static_cast<bool>(steps.beforeTetgen);
+    const TetgenPlc plc = buildTetgenPlc(options, checkBefore);
     const std::string switches = tetgenSwitches(options, plc);
-    TetgenRun run;
-    TetMesh mesh = runTetgen(plc, switches, options.timeLimitSeconds, options.subject, options.childFault, &run,
-                             [&] { checkTetgenPlcCrossings(plc, options); });
+    if (steps.beforeTetgen) steps.beforeTetgen(plc, switches);
+    TetgenRun ran;
+    TetMesh mesh = runTetgen(plc, switches, options.timeLimitSeconds, options.subject, options.childFault, &ran,
+                             [&] { if (!checkBefore) checkTetgenPlcCrossings(plc, options); });
+    if (run) *run = ran;
     if (mesh.tetrahedra.empty()) throw Error(options.subject, "TetGen produced no tetrahedra");
     SliverSmoothing smoothing;
     if (options.smoothSlivers) smoothing = improveSmallDihedrals(mesh, options.minDihedralDeg);
+    TetMeshReport scan;
+    // The report's scan is parallel and a writer typically sequential: side by side.
+    tbb::parallel_invoke([&] { if (report) scan = computeTetMeshReport(mesh); },
+                         [&] { if (steps.besideReport) steps.besideReport(mesh, ran.switches); });
     if (report) {
-        *report = computeTetMeshReport(mesh);
-        report->seconds = run.seconds;
+        *report = std::move(scan);
+        report->seconds = ran.seconds;
         recordSliverSmoothing(*report, smoothing, options.smoothSlivers ? options.minDihedralDeg : 0.0);
     }
     return mesh;

@@ -142,9 +142,22 @@ SliverSmoothing improveSmallDihedrals(TetMesh& mesh, double targetDeg);
 /// Copies what the smoothing did, against \p boundDeg (0: it did not run), into the report.
 void recordSliverSmoothing(TetMeshReport& report, const SliverSmoothing& smoothing, double boundDeg);
 
+/// What a caller of tetrahedralizeSurfaces does on the way (the CLI writes its files).
+struct TetrahedralizeSteps {
+    /// Called with the PLC and the switches before TetGen runs (e.g. to write a .poly). When
+    /// given, the crossings are checked before it, not beside TetGen: a bad input's PLC is
+    /// never handed on.
+    std::function<void(const TetgenPlc&, const std::string& switches)> beforeTetgen;
+    /// Called with the final mesh and the switches TetGen ran with (TetgenRun::switches),
+    /// beside the report's scan (e.g. to write the mesh).
+    std::function<void(const TetMesh&, const std::string& switches)> besideReport;
+};
+
 /// The whole step: buildTetgenPlc, tetgenSwitches, runTetgen, improveSmallDihedrals (when
-/// options.smoothSlivers and minDihedralDeg > 0); fills \p report when given.
-TetMesh tetrahedralizeSurfaces(const TetrahedralizeOptions& options, TetMeshReport* report = nullptr);
+/// options.smoothSlivers and minDihedralDeg > 0); fills \p report and \p run when given.
+/// Throws Error(options.subject, "TetGen produced no tetrahedra") for an empty mesh.
+TetMesh tetrahedralizeSurfaces(const TetrahedralizeOptions& options, TetMeshReport* report = nullptr,
+                               TetgenRun* run = nullptr, const TetrahedralizeSteps& steps = {});
 
 /// Generalized winding number of \p mesh at \p p (about +-1 inside a closed surface, 0 outside).
 double windingNumber(const TriangleMesh& mesh, const Vec3& p);

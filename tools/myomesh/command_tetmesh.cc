@@ -10,8 +10,6 @@
 #include "tetmesh/tet_mesh_file.h"
 #include "tetmesh/tetrahedralize.h"
 
-#include <tbb/parallel_invoke.h>
-
 #include <iostream>
 #include <memory>
 #include <set>
@@ -73,29 +71,22 @@ void runTetmesh(const TetmeshArgs& args, const CommonFlags& flags)
     options.timeLimitSeconds = args.timeLimit;
     options.subject = args.output;
 
-    // The crossing test runs beside TetGen, unless a .poly is written first (a bad input's
-    // .poly must not be written).
-    const bool checkBeside = args.polyPath.empty();
-    const TetgenPlc plc = buildTetgenPlc(options, !checkBeside);
-    const std::string switches = tetgenSwitches(options, plc);
     TetMeshWriteOptions write;
     write.provenance = processProvenance();
-    write.provenance.parameters["tetgen_switches"] = switches;
-    if (!args.polyPath.empty()) writeTetgenPoly(args.polyPath, plc, write.provenance);
-
-    TetgenRun run;
-    TetMesh mesh = runTetgen(plc, switches, options.timeLimitSeconds, options.subject, ChildFault::None, &run,
-                             [&] { if (checkBeside) checkTetgenPlcCrossings(plc, options); });
-    write.provenance.parameters["tetgen_switches"] = run.switches; // with A if TetGen had to label a pocket
-    const double seconds = run.seconds;
-    if (mesh.tetrahedra.empty()) throw Error(args.output, "TetGen produced no tetrahedra");
-    SliverSmoothing smoothing;
-    if (options.smoothSlivers) smoothing = improveSmallDihedrals(mesh, options.minDihedralDeg);
+    TetrahedralizeSteps steps;
+    if (!args.polyPath.empty())
+        steps.beforeTetgen = [&](const TetgenPlc& plc, const std::string& switches) {
+            write.provenance.parameters["tetgen_switches"] = switches;
+            writeTetgenPoly(args.polyPath, plc, write.provenance);
+        };
+    steps.besideReport = [&](const TetMesh& mesh, const std::string& switches) {
+        write.provenance.parameters["tetgen_switches"] = switches; // with A if TetGen had to label a pocket
+        writeTetMesh(args.output, mesh, write);
+    };
     TetMeshReport report;
-    // The writer is sequential: the report's scan runs beside it.
-    tbb::parallel_invoke([&] { report = computeTetMeshReport(mesh); }, [&] { writeTetMesh(args.output, mesh, write); });
-    report.seconds = seconds;
-    recordSliverSmoothing(report, smoothing, options.smoothSlivers ? options.minDihedralDeg : 0.0);
+    TetgenRun run;
+    tetrahedralizeSurfaces(options, &report, &run, steps);
+    const double seconds = run.seconds;
 
     nlohmann::json j = tetMeshReportJson(report);
     j["output"] = args.output;
