@@ -2,9 +2,9 @@
 // indices, with the same connectivity, status and properties.
 #include "mesh/collect_garbage.h"
 
+#include "mesh/half_edge_mesh.h"
 #include "mesh/shape_meshes.h"
 
-#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <gtest/gtest.h>
 #include <tbb/task_arena.h>
 
@@ -15,15 +15,7 @@ using namespace myomesh;
 
 namespace {
 
-struct Traits : OpenMesh::DefaultTraits { // the improver's
-    using Point = OpenMesh::Vec3d;
-    using Normal = OpenMesh::Vec3d;
-    VertexAttributes(OpenMesh::Attributes::Status);
-    EdgeAttributes(OpenMesh::Attributes::Status);
-    FaceAttributes(OpenMesh::Attributes::Status);
-    HalfedgeAttributes(OpenMesh::Attributes::PrevHalfedge | OpenMesh::Attributes::Status);
-};
-using Mesh = OpenMesh::TriMesh_ArrayKernelT<Traits>;
+using Mesh = HalfEdgeMesh; // the improver's
 using VH = OpenMesh::VertexHandle;
 using HH = OpenMesh::HalfedgeHandle;
 using EH = OpenMesh::EdgeHandle;
@@ -95,7 +87,9 @@ TEST(CollectGarbage, SameAsOpenMeshAfterRandomCollapses)
         const std::size_t deleted = std::count_if(theirs.mesh.vertices_begin(), theirs.mesh.vertices_end(), [&](VH v) {
             return theirs.mesh.status(v).deleted();
         });
-        if (fraction > 0) EXPECT_GT(deleted, 0u);
+        if (fraction > 0) {
+            EXPECT_GT(deleted, 0u);
+        }
         theirs.mesh.garbage_collection();
         tbb::task_arena(4).execute([&] { collectGarbage(ours.mesh, ours.position, ours.marker); });
         expectSameMesh(theirs, ours);

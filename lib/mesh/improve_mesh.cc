@@ -2,10 +2,10 @@
 
 #include "core/error.h"
 #include "mesh/collect_garbage.h"
+#include "mesh/half_edge_mesh.h"
 #include "mesh/mesh_quality.h"
 #include "mesh/triangle_bvh.h"
 
-#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_invoke.h>
@@ -28,15 +28,6 @@
 namespace myomesh {
 namespace {
 
-struct MeshTraits : OpenMesh::DefaultTraits {
-    using Point = OpenMesh::Vec3d;
-    using Normal = OpenMesh::Vec3d;
-    VertexAttributes(OpenMesh::Attributes::Status);
-    EdgeAttributes(OpenMesh::Attributes::Status);
-    FaceAttributes(OpenMesh::Attributes::Status);
-    HalfedgeAttributes(OpenMesh::Attributes::PrevHalfedge | OpenMesh::Attributes::Status);
-};
-using HalfEdgeMesh = OpenMesh::TriMesh_ArrayKernelT<MeshTraits>;
 using VH = OpenMesh::VertexHandle;
 using FH = OpenMesh::FaceHandle;
 using HH = OpenMesh::HalfedgeHandle;
