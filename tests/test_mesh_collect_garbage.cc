@@ -91,7 +91,7 @@ TEST(CollectGarbage, SameAsOpenMeshAfterRandomCollapses)
             EXPECT_GT(deleted, 0u);
         }
         theirs.mesh.garbage_collection();
-        tbb::task_arena(4).execute([&] { collectGarbage(ours.mesh, ours.position, ours.marker); });
+        tbb::task_arena(2).execute([&] { collectGarbage(ours.mesh, ours.position, ours.marker); });
         expectSameMesh(theirs, ours);
         // Still a valid closed mesh: every halfedge's next leaves from where it arrives.
         for (HH h : ours.mesh.halfedges())
