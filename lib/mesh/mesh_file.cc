@@ -1100,6 +1100,37 @@ void storeLittle(T v, unsigned char* out)
     std::memcpy(out, b, sizeof(T));
 }
 
+/// Little-endian binary output through a 1 MiB buffer; errors name the file.
+class BinaryWriter {
+public:
+    BinaryWriter(const std::string& path, std::FILE* file) : path_(path), file_(file) { chunk_.reserve(kChunk); }
+    template <typename T>
+    void put(T v)
+    {
+        unsigned char b[sizeof v];
+        storeLittle(v, b);
+        bytes(b, sizeof v);
+    }
+    void bytes(const void* data, std::size_t n)
+    {
+        const auto* p = static_cast<const unsigned char*>(data);
+        chunk_.insert(chunk_.end(), p, p + n);
+        if (chunk_.size() >= kChunk) flush();
+    }
+    void flush()
+    {
+        if (!chunk_.empty() && std::fwrite(chunk_.data(), 1, chunk_.size(), file_) != chunk_.size())
+            throw Error(path_, "cannot write: " + systemErrorMessage(errno));
+        chunk_.clear();
+    }
+
+private:
+    static constexpr std::size_t kChunk = std::size_t(1) << 20;
+    const std::string& path_;
+    std::FILE* file_;
+    std::vector<unsigned char> chunk_;
+};
+
 /// Binary little-endian PLY: doubles for the coordinates (exact), a face list of
 /// uchar-counted ints, and the markers as a face property when there are any.
 void writePlyBinary(const std::string& path, std::FILE* file, const TriangleMesh& mesh, const MeshWriteOptions& options)
@@ -1112,28 +1143,16 @@ void writePlyBinary(const std::string& path, std::FILE* file, const TriangleMesh
     header += "element face " + std::to_string(mesh.triangles.size()) + "\nproperty list uchar int vertex_indices\n";
     if (markers) header += "property int marker\n";
     header += "end_header\n";
-    std::vector<unsigned char> chunk;
-    chunk.reserve(1 << 20);
-    auto flush = [&] {
-        if (!chunk.empty() && std::fwrite(chunk.data(), 1, chunk.size(), file) != chunk.size())
-            throw Error(path, "cannot write: " + systemErrorMessage(errno));
-        chunk.clear();
-    };
-    auto put = [&](auto v) {
-        unsigned char b[sizeof v];
-        storeLittle(v, b);
-        chunk.insert(chunk.end(), b, b + sizeof v);
-        if (chunk.size() >= (1 << 20) - 64) flush();
-    };
-    chunk.insert(chunk.end(), header.begin(), header.end());
+    BinaryWriter out(path, file);
+    out.bytes(header.data(), header.size());
     for (const Vec3& v : mesh.vertices)
-        for (int k = 0; k < 3; ++k) put(double(v[k]));
+        for (int k = 0; k < 3; ++k) out.put(double(v[k]));
     for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
-        put(std::uint8_t(3));
-        for (int k = 0; k < 3; ++k) put(std::int32_t(mesh.triangles[i][k]));
-        if (markers) put(std::int32_t(mesh.markers[i]));
+        out.put(std::uint8_t(3));
+        for (int k = 0; k < 3; ++k) out.put(std::int32_t(mesh.triangles[i][k]));
+        if (markers) out.put(std::int32_t(mesh.markers[i]));
     }
-    flush();
+    out.flush();
 }
 
 void writeStlBinary(const std::string& path, std::FILE* file, const TriangleMesh& mesh,
@@ -1148,14 +1167,8 @@ void writeStlBinary(const std::string& path, std::FILE* file, const TriangleMesh
     if (text.compare(0, 5, "solid") == 0) text = "myomesh " + text;
     std::memcpy(header, text.data(), std::min<std::size_t>(80, text.size()));
     storeLittle(std::uint32_t(mesh.triangles.size()), header + 80);
-    if (std::fwrite(header, 1, 84, file) != 84) throw Error(path, "cannot write: " + systemErrorMessage(errno));
-    std::vector<unsigned char> chunk;
-    chunk.reserve(50 * 8192);
-    auto flush = [&] {
-        if (!chunk.empty() && std::fwrite(chunk.data(), 1, chunk.size(), file) != chunk.size())
-            throw Error(path, "cannot write: " + systemErrorMessage(errno));
-        chunk.clear();
-    };
+    BinaryWriter out(path, file);
+    out.bytes(header, sizeof header);
     for (const Triangle& t : mesh.triangles) {
         const Vec3& a = mesh.vertices[std::size_t(t[0])];
         const Vec3& b = mesh.vertices[std::size_t(t[1])];
@@ -1170,10 +1183,9 @@ void writeStlBinary(const std::string& path, std::FILE* file, const TriangleMesh
             storeLittle(float(b[k]), rec + 24 + 4 * k);
             storeLittle(float(c[k]), rec + 36 + 4 * k);
         }
-        chunk.insert(chunk.end(), rec, rec + 50);
-        if (chunk.size() >= 50 * 8192) flush();
+        out.bytes(rec, sizeof rec);
     }
-    flush();
+    out.flush();
 }
 
 } // namespace
