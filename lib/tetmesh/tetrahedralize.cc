@@ -448,8 +448,8 @@ void checkClosedManifold(const TriangleMesh& mesh, const std::string& name)
     if (open) throw Error(name, "the surface is not closed: " + std::to_string(open) + " boundary edges, e.g. " + first);
 }
 
-/// A point strictly inside \p mesh and outside each of \p excluded, near one of the
-/// largest triangles of \p mesh; throws when none is found.
+} // namespace
+
 Vec3 seedInside(const TriangleMesh& mesh, const std::vector<const TriangleMesh*>& excluded, const std::string& name)
 {
     std::vector<std::pair<double, int>> byArea;
@@ -480,6 +480,8 @@ Vec3 seedInside(const TriangleMesh& mesh, const std::vector<const TriangleMesh*>
     }
     throw Error(name, "cannot place a region seed inside the surface (nested surfaces too close to it)");
 }
+
+namespace {
 
 void boundingBox(const std::vector<TetSurface>& surfaces, Vec3& lo, Vec3& hi)
 {
@@ -728,9 +730,10 @@ void writeChildError(std::int32_t kind, std::int32_t code, const std::string& me
     in.pointlist = new REAL[plc.points.size() * 3];
     for (std::size_t i = 0; i < plc.points.size(); ++i)
         for (int k = 0; k < 3; ++k) in.pointlist[3 * i + k] = plc.points[i][k];
-    in.numberoffacets = static_cast<int>(plc.facets.size());
-    in.facetlist = new tetgenio::facet[plc.facets.size()];
-    in.facetmarkerlist = new int[plc.facets.size()];
+    const std::size_t facetCount = plc.facets.size() + plc.polygonFacets.size();
+    in.numberoffacets = static_cast<int>(facetCount);
+    in.facetlist = new tetgenio::facet[facetCount];
+    in.facetmarkerlist = new int[facetCount];
     for (std::size_t f = 0; f < plc.facets.size(); ++f) {
         tetgenio::facet& facet = in.facetlist[f];
         facet.numberofpolygons = 1;
@@ -741,6 +744,23 @@ void writeChildError(std::int32_t kind, std::int32_t code, const std::string& me
         facet.polygonlist[0].vertexlist = new int[3];
         for (int k = 0; k < 3; ++k) facet.polygonlist[0].vertexlist[k] = plc.facets[f][k];
         in.facetmarkerlist[f] = static_cast<int>(f) + 1; // maps each output face to its facet
+    }
+    for (std::size_t k = 0; k < plc.polygonFacets.size(); ++k) {
+        const TetgenPlc::PolygonFacet& source = plc.polygonFacets[k];
+        tetgenio::facet& facet = in.facetlist[plc.facets.size() + k];
+        facet.numberofpolygons = static_cast<int>(source.polygons.size());
+        facet.polygonlist = new tetgenio::polygon[source.polygons.size()];
+        for (std::size_t p = 0; p < source.polygons.size(); ++p) {
+            tetgenio::polygon& polygon = facet.polygonlist[p];
+            polygon.numberofvertices = static_cast<int>(source.polygons[p].size());
+            polygon.vertexlist = new int[source.polygons[p].size()];
+            std::copy(source.polygons[p].begin(), source.polygons[p].end(), polygon.vertexlist);
+        }
+        facet.numberofholes = static_cast<int>(source.holes.size());
+        facet.holelist = source.holes.empty() ? nullptr : new REAL[3 * source.holes.size()];
+        for (std::size_t h = 0; h < source.holes.size(); ++h)
+            for (int c = 0; c < 3; ++c) facet.holelist[3 * h + c] = source.holes[h][c];
+        in.facetmarkerlist[plc.facets.size() + k] = static_cast<int>(plc.facets.size() + k) + 1;
     }
     in.numberofholes = static_cast<int>(plc.holes.size());
     if (!plc.holes.empty()) {
@@ -1044,6 +1064,12 @@ TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double time
         for (int v : tri)
             if (v < 0 || v >= np) throw Error(subject, "TetGen returned a face with a bad vertex index");
         const int facet = facetIds[f] - 1;
+        const int polygonFacet = facet - static_cast<int>(plc.facets.size());
+        if (polygonFacet >= 0 && polygonFacet < static_cast<int>(plc.polygonFacets.size())) {
+            mesh.faces.push_back(tri); // as TetGen wound it: a cut face has no outside
+            mesh.faceMarkers.push_back(plc.polygonFacets[polygonFacet].marker);
+            continue;
+        }
         if (facet < 0 || facet >= static_cast<int>(plc.facets.size())) continue; // not on an input facet
         const Triangle& src = plc.facets[facet];
         const Vec3 srcNormal = OpenMesh::cross(plc.points[src[1]] - plc.points[src[0]], plc.points[src[2]] - plc.points[src[0]]);
@@ -1066,6 +1092,13 @@ TetMesh tetrahedralizeSurfaces(const TetrahedralizeOptions& options, TetMeshRepo
     TetMesh mesh = runTetgen(plc, switches, options.timeLimitSeconds, options.subject, options.childFault, &ran,
                              [&] { if (!checkBefore) checkTetgenPlcCrossings(plc, options); });
     if (run) *run = ran;
+    finishTetMesh(mesh, options, ran, report, steps);
+    return mesh;
+}
+
+void finishTetMesh(TetMesh& mesh, const TetrahedralizeOptions& options, const TetgenRun& ran, TetMeshReport* report,
+                   const TetrahedralizeSteps& steps)
+{
     if (mesh.tetrahedra.empty()) throw Error(options.subject, "TetGen produced no tetrahedra");
     SliverSmoothing smoothing;
     if (options.smoothSlivers) smoothing = improveSmallDihedrals(mesh, options.minDihedralDeg);
@@ -1078,7 +1111,6 @@ TetMesh tetrahedralizeSurfaces(const TetrahedralizeOptions& options, TetMeshRepo
         report->seconds = ran.seconds;
         recordSliverSmoothing(*report, smoothing, options.smoothSlivers ? options.minDihedralDeg : 0.0);
     }
-    return mesh;
 }
 
 } // namespace myomesh

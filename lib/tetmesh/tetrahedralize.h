@@ -82,6 +82,15 @@ struct TetgenPlc {
     std::vector<Vec3> holes;
     std::vector<Region> regions;
     std::vector<int> parent;        ///< per surface: the surface it is nested in, -1 for none (the bound)
+    /// Planar facets given as polygons (after the triangles; a slab's cut face): closed
+    /// loops, single vertices (points TetGen's triangulation of the facet must use) and hole
+    /// points in the facet's plane. Their output faces come back with \c marker.
+    struct PolygonFacet {
+        std::vector<std::vector<int>> polygons;
+        std::vector<Vec3> holes;
+        int marker = 0;
+    };
+    std::vector<PolygonFacet> polygonFacets;
 };
 
 /// Validates the surfaces (closed, manifold, consistently oriented, no degenerate
@@ -158,6 +167,15 @@ struct TetrahedralizeSteps {
 /// Throws Error(options.subject, "TetGen produced no tetrahedra") for an empty mesh.
 TetMesh tetrahedralizeSurfaces(const TetrahedralizeOptions& options, TetMeshReport* report = nullptr,
                                TetgenRun* run = nullptr, const TetrahedralizeSteps& steps = {});
+
+/// A point strictly inside the closed surface \p mesh and outside each of \p excluded, near
+/// one of its largest triangles; throws Error(name, ...) when none is found.
+Vec3 seedInside(const TriangleMesh& mesh, const std::vector<const TriangleMesh*>& excluded, const std::string& name);
+
+/// The end of tetrahedralizeSurfaces for a mesh TetGen made (\p ran: its time and switches):
+/// the sliver smoothing, the report and steps.besideReport. Throws for an empty mesh.
+void finishTetMesh(TetMesh& mesh, const TetrahedralizeOptions& options, const TetgenRun& ran, TetMeshReport* report,
+                   const TetrahedralizeSteps& steps);
 
 /// Generalized winding number of \p mesh at \p p (about +-1 inside a closed surface, 0 outside).
 double windingNumber(const TriangleMesh& mesh, const Vec3& p);
