@@ -86,6 +86,7 @@ target_link_libraries(myomesh_improve PUBLIC myomesh_mesh)
 # Tetrahedral meshes: TetGen in a child process, tetrahedral mesh files.
 add_library(myomesh_tetmesh STATIC
   tetmesh/tetrahedralize.cc
+  tetmesh/tetrahedralize_in_slabs.cc
   tetmesh/tet_mesh_file.cc)
 target_link_libraries(myomesh_tetmesh PUBLIC myomesh_mesh)
 target_compile_definitions(myomesh_tetmesh PRIVATE TETLIBRARY)

@@ -9,6 +9,7 @@
 #include "mesh/mesh_file.h"
 #include "tetmesh/tet_mesh_file.h"
 #include "tetmesh/tetrahedralize.h"
+#include "tetmesh/tetrahedralize_in_slabs.h"
 
 #include <iostream>
 #include <memory>
@@ -24,6 +25,7 @@ struct TetmeshArgs {
     double boundSphere = 2.0, boundBox = 0.0;
     bool noBound = false;
     int boundSubdivisions = 3;
+    int slabs = 1;
     double maxVolume = 0.0, minDihedral = 5.0, optMaxDihedral = 150.0, radiusEdge = 2.0, timeLimit = 0.0;
     bool preserveSurface = false, noSmoothing = false;
     std::vector<int> holes;              ///< 1-based surface numbers whose inside is left empty
@@ -85,7 +87,15 @@ void runTetmesh(const TetmeshArgs& args, const CommonFlags& flags)
     };
     TetMeshReport report;
     TetgenRun run;
-    tetrahedralizeSurfaces(options, &report, &run, steps);
+    SlabReport slabReport;
+    if (args.slabs != 1) {
+        SlabOptions slabs;
+        slabs.slabs = args.slabs;
+        write.provenance.parameters["slabs"] = args.slabs;
+        tetrahedralizeInSlabs(options, slabs, &report, &run, steps, &slabReport);
+    } else {
+        tetrahedralizeSurfaces(options, &report, &run, steps);
+    }
     const double seconds = run.seconds;
 
     nlohmann::json j = tetMeshReportJson(report);
@@ -94,6 +104,10 @@ void runTetmesh(const TetmeshArgs& args, const CommonFlags& flags)
     j["switches"] = run.switches;
     j["tetrahedra_per_second"] = seconds > 0 ? static_cast<double>(report.tetrahedra) / seconds : 0.0;
     if (!args.polyPath.empty()) j["poly"] = args.polyPath;
+    if (!slabReport.cuts.empty())
+        j["slabs"] = {{"count", slabReport.cuts.size() + 1}, {"axis", std::string(1, "xyz"[slabReport.axis])}, {"cuts_nm", slabReport.cuts},
+                      {"nudged_vertices", slabReport.nudged}, {"cut_face_points", slabReport.cutFacePoints},
+                      {"tetrahedra", slabReport.tetrahedra}, {"tetgen_seconds", slabReport.seconds}};
     if (flags.json) printJson(j);
     else if (!isQuiet()) {
         std::cerr << "wrote " << args.output << ": " << report.tetrahedra << " tetrahedra, " << report.points
@@ -133,6 +147,10 @@ Command addTetmeshCommand(CLI::App& app, CommonFlags& flags)
     sub->add_option("--radius-edge", a->radiusEdge, "Upper bound on radius-edge ratio (0: no quality refinement)")->capture_default_str();
     sub->add_flag("--preserve-surface", a->preserveSurface, "No Steiner points on the input surfaces (TetGen -Y)");
     sub->add_option("--hole", a->holes, "Leave the inside of these surfaces (1-based numbers) empty")->delimiter(',');
+    sub->add_option("--slabs", a->slabs,
+                    "Mesh in this many slabs across the longest axis, two TetGen runs at a time (memory follows the slabs; needs "
+                    "--preserve-surface, a bound and every surface a --hole); 0: one run up to 1 M surface triangles, else a slab per 500 k")
+        ->capture_default_str()->check(CLI::NonNegativeNumber);
     sub->add_option("--time-limit", a->timeLimit, "Stop TetGen after this many seconds (0: no limit)");
     sub->add_option("--write-poly", a->polyPath, "Also write the piecewise linear complex as a TetGen .poly file");
     addCommonFlags(*sub, flags);
