@@ -256,9 +256,11 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
                   {{"name", "ttubule"}, {"min-iterations", 3}, {"iterations", 6}, {"coarsen", 150.0}, {"coarsen-flatness", 25.0}}),
             stage("mdl", "convert", {"network.off"}, "network.mdl", {{"name", "ttubule"}}),
             // Section 3.2 / Fig. 4G-H: tetrahedra between the bounding sphere and the network, the
-            // tubes empty; the improved surface kept as it is (see em-dyad).
+            // tubes empty; the improved surface kept as it is (see em-dyad). Above 1 M triangles
+            // (four times the paper-sized network's) TetGen runs in slabs, two at a time, so
+            // that a whole cell's network (about 50 M tetrahedra) needs gigabytes, not 34 GB.
             stage("tetmesh", "tetmesh", {"network.off"}, "network.vtu",
-                  {{"bound-sphere", 1.5}, {"hole", 1}, {"preserve-surface", true}, {"min-dihedral", 10.0}}),
+                  {{"bound-sphere", 1.5}, {"hole", 1}, {"preserve-surface", true}, {"min-dihedral", 10.0}, {"slabs", 0}}),
         };
     } else {
         throw Error("--preset", "unknown preset '" + preset + "' (em-dyad or lm-network)");
