@@ -131,7 +131,10 @@ std::vector<Point2> cutFacePoints(const std::vector<std::vector<Point2>>& loops,
     std::vector<double>& lengths = inner.empty() ? all : inner;
     if (lengths.empty()) return {};
     std::nth_element(lengths.begin(), lengths.begin() + lengths.size() / 2, lengths.end());
-    const double s0 = lengths[lengths.size() / 2]; // the finest cell
+    // The finest cell: 0.7 of the loops' median edge (finer cut faces leave fewer slivers on
+    // the side that must keep them; 4 slabs of the paper-sized network: 135 tetrahedra below
+    // 10 degrees against 320 with 1.0 and reach 2, for 9 % more tetrahedra).
+    const double s0 = 0.7 * lengths[lengths.size() / 2];
     if (!(s0 > 0)) return {};
     Point2 lo{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
     Point2 hi{-lo.x, -lo.y};
@@ -169,7 +172,7 @@ std::vector<Point2> cutFacePoints(const std::vector<std::vector<Point2>>& loops,
             }
         }
     }
-    const int reach = 2; // cells: a coarser cell at least two of its own from a finer one
+    const int reach = 3; // cells: a coarser cell at least three of its own from a finer one
     auto nearCell = [&](const std::unordered_set<std::uint64_t>& cells, std::int64_t i, std::int64_t j) {
         for (int di = -reach; di <= reach; ++di)
             for (int dj = -reach; dj <= reach; ++dj)
