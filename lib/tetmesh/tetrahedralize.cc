@@ -799,6 +799,19 @@ void writeChildError(std::int32_t kind, std::int32_t code, const std::string& me
     ::_exit(ok ? 0 : kExitSendFailed); // no destructors, no atexit handlers of the parent's copy
 }
 
+/// Closes every descriptor above stderr except \p keep.
+void closeDescriptorsBut(int keep)
+{
+    auto closeFrom = [](unsigned first, unsigned last) {
+        if (first > last) return;
+        if (::close_range(first, last, 0) == 0) return;
+        const long open = std::min(::sysconf(_SC_OPEN_MAX), 65536L); // no close_range: one by one
+        for (long fd = first; fd <= std::min<long>(last, open); ++fd) ::close(static_cast<int>(fd));
+    };
+    closeFrom(3, static_cast<unsigned>(keep) - 1);
+    closeFrom(static_cast<unsigned>(keep) + 1, ~0u);
+}
+
 std::string tetgenCodeMessage(int code)
 {
     switch (code) {
@@ -894,6 +907,9 @@ TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double time
         ::dup2(log[1], STDOUT_FILENO);
         ::dup2(log[1], STDERR_FILENO);
         ::close(log[1]);
+        // Nothing else stays open here: another thread's TetGen pipes (slabs run two at a
+        // time) would otherwise not reach their end of file until this child exits.
+        closeDescriptorsBut(result[1]);
         // TetGen allocates millions of small blocks: in the main malloc arena, grown in big
         // steps and never trimmed, rather than in a thread arena grown by mprotect a page
         // range at a time (about a tenth of its time on a VM).
