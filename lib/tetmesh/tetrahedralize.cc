@@ -268,20 +268,26 @@ SliverSmoothing improveSmallDihedrals(TetMesh& mesh, double targetDeg)
         return result;
     }
 
-    // Vertex -> tetrahedra, for the vertices of the bad tetrahedra only (one pass each time).
+    // Vertex -> tetrahedra, for the vertices of the bad tetrahedra only (one pass each time,
+    // looking vertices up in an array: a hash lookup per corner took seconds on 10 M tetrahedra).
     std::unordered_map<int, std::vector<int>> stars;
+    std::vector<int> slot(mesh.points.size(), -1);
     auto addStars = [&](const std::vector<int>& tets) {
-        std::unordered_map<int, std::vector<int>> fresh;
+        std::vector<std::pair<int, std::vector<int>>> fresh;
         for (int t : tets)
             for (int v : mesh.tetrahedra[t])
-                if (!stars.count(v)) fresh[v];
+                if (slot[v] < 0 && !stars.count(v)) {
+                    slot[v] = static_cast<int>(fresh.size());
+                    fresh.emplace_back(v, std::vector<int>());
+                }
         if (fresh.empty()) return;
         for (std::size_t t = 0; t < mesh.tetrahedra.size(); ++t)
-            for (int v : mesh.tetrahedra[t]) {
-                auto it = fresh.find(v);
-                if (it != fresh.end()) it->second.push_back(static_cast<int>(t));
-            }
-        for (auto& [v, star] : fresh) stars.emplace(v, std::move(star));
+            for (int v : mesh.tetrahedra[t])
+                if (slot[v] >= 0) fresh[slot[v]].second.push_back(static_cast<int>(t));
+        for (auto& [v, star] : fresh) {
+            slot[v] = -1;
+            stars.emplace(v, std::move(star));
+        }
     };
     addStars(bad);
     std::unordered_map<int, bool> canMove;
