@@ -116,6 +116,20 @@ TEST(CliMesh, ChainFromTrueLabelsToImprovedSurface)
     for (const json& r : j["regions"])
         if (r["id"] == 2) inside = r["volume"];
     EXPECT_NEAR(inside / after["volume"].get<double>(), 1.0, 1e-6);
+    // The same surface as a hole, in three slabs: one region, the slabs reported; without
+    // -Y an error naming --slabs, and no file.
+    j = parse(runMyomesh("tetmesh " + q(dir.file("tt_improved.ply")) + " -o " + q(dir.file("slabs.vtu")) +
+                         " --hole 1 --preserve-surface --min-dihedral 10 --slabs 3 --json"));
+    ASSERT_TRUE(j.contains("slabs")) << j.dump();
+    EXPECT_EQ(j["slabs"]["count"], 3);
+    EXPECT_EQ(j["slabs"]["tetrahedra"].size(), 3u);
+    EXPECT_EQ(j["regions"].size(), 1u);
+    EXPECT_GT(j["tetrahedra"].get<int>(), 1000);
+    EXPECT_TRUE(fs::exists(dir.file("slabs.vtu")));
+    const CommandResult loose = runMyomesh("tetmesh " + q(dir.file("tt_improved.ply")) + " -o " + q(dir.file("loose.vtu")) + " --hole 1 --slabs 3");
+    EXPECT_EQ(loose.exitCode, 1);
+    EXPECT_NE(loose.err.find("--slabs"), std::string::npos) << loose.err;
+    EXPECT_FALSE(fs::exists(dir.file("loose.vtu")));
 }
 
 TEST(CliMesh, BadInputIsAClearError)

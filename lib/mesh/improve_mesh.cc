@@ -190,6 +190,12 @@ TriangleMesh usedSurface(const TriangleMesh& mesh)
 /// departure: without refinement it is the input's used surface.
 bool keepsInput(const ImproveOptions& o) { return o.measureDeparture && o.repairSelfIntersections && !o.refine; }
 
+/// Above this many triangles the input's tree (about 80 bytes a triangle) is not kept
+/// through the iterations but built again for the departure once the half-edge mesh is
+/// gone: 4.5 GB less at the peak of a cell-wide network's 55 M triangles, a second build
+/// (a second or so) below.
+constexpr std::size_t kKeepInputTreeTriangles = 4000000;
+
 // ---------------------------------------------------------------------------------------
 
 /// The working state: the half-edge mesh plus per-pass flat arrays for the parallel parts.
@@ -1106,14 +1112,16 @@ ImproveReport Improver::run()
     if (o_.repairSelfIntersections) {
         if (o_.refine) buildRings(); // else the rings above are the input's
         // The input's count is needed only at the end: it runs beside the iterations, whose
-        // topology passes leave all but one core idle. Its tree is kept for the departure.
+        // topology passes leave all but one core idle. Its tree is kept for the departure
+        // (up to kKeepInputTreeTriangles).
         input_ = std::make_unique<TriangleMesh>();
         input_->vertices = pos_;
         input_->triangles.assign(faces_.begin(), faces_.end());
         auto inputCount = std::async(std::launch::async, [this] {
             auto tree = std::make_unique<TriangleBvh>(*input_);
             const std::size_t count = findSelfIntersections(*input_, *tree).size();
-            if (keepsInput(o_)) inputTree_ = std::move(tree); // else freed now, not after the iterations
+            // Else freed now, not after the iterations.
+            if (keepsInput(o_) && input_->triangles.size() <= kKeepInputTreeTriangles) inputTree_ = std::move(tree);
             return count;
         });
         // The start to come back to: the input rebuilt, or after refinement a copy (an

@@ -51,40 +51,35 @@ void splitAlong(SplitSurface& s, int axis, double c, int j)
         cutOf.emplace(key, id);
         return id;
     };
-    std::vector<Triangle> triangles;
-    std::vector<int> markers, surfaces;
-    triangles.reserve(s.triangles.size() + s.triangles.size() / 8);
-    for (std::size_t t = 0; t < s.triangles.size(); ++t) {
+    // In place: a crossing triangle becomes its first piece, the other two go to the end
+    // (they lie on one side of this plane, so the scan need not see them).
+    const std::size_t n = s.triangles.size();
+    for (std::size_t t = 0; t < n; ++t) {
         const Triangle tri = s.triangles[t];
-        auto keep = [&](const Triangle& x) {
-            triangles.push_back(x);
-            markers.push_back(s.marker[t]);
-            surfaces.push_back(s.surface[t]);
-        };
         bool below[3];
         int count = 0;
         for (int k = 0; k < 3; ++k) count += below[k] = s.points[tri[k]][axis] < c;
-        if (count == 0 || count == 3) {
-            keep(tri);
-            continue;
-        }
+        if (count == 0 || count == 3) continue;
+        const int marker = s.marker[t], surface = s.surface[t];
+        auto add = [&](const Triangle& x) {
+            s.triangles.push_back(x);
+            s.marker.push_back(marker);
+            s.surface.push_back(surface);
+        };
         int k = 0; // the vertex alone on its side
         while (below[k] == below[(k + 1) % 3] || below[k] == below[(k + 2) % 3]) ++k;
         const int a = tri[k], b = tri[(k + 1) % 3], d = tri[(k + 2) % 3];
         const int p = cutPoint(a, b), q = cutPoint(a, d);
-        keep({a, p, q});
+        s.triangles[t] = {a, p, q};
         // The quadrilateral p b d q, by its shorter diagonal.
         if ((s.points[p] - s.points[d]).sqrnorm() <= (s.points[b] - s.points[q]).sqrnorm()) {
-            keep({p, b, d});
-            keep({p, d, q});
+            add({p, b, d});
+            add({p, d, q});
         } else {
-            keep({p, b, q});
-            keep({q, b, d});
+            add({p, b, q});
+            add({q, b, d});
         }
     }
-    s.triangles.swap(triangles);
-    s.marker.swap(markers);
-    s.surface.swap(surfaces);
 }
 
 struct Point2 {
@@ -428,22 +423,21 @@ TetMesh tetrahedralizeInSlabs(const TetrahedralizeOptions& options, const SlabOp
 
     // The axis and the cuts: the surfaces' longest extent, at quantiles of their triangles.
     Vec3 lo(std::numeric_limits<double>::infinity()), hi(-std::numeric_limits<double>::infinity());
-    std::vector<std::array<double, 3>> centroids;
-    for (std::size_t f = 0; f < plc.facets.size(); ++f) {
-        if (plc.facetSurface[f] == boundSurface) continue;
-        const Triangle& t = plc.facets[f];
-        const Vec3 centroid = (plc.points[t[0]] + plc.points[t[1]] + plc.points[t[2]]) / 3.0;
-        centroids.push_back({centroid[0], centroid[1], centroid[2]});
-        for (int k : t) {
-            lo.minimize(plc.points[k]);
-            hi.maximize(plc.points[k]);
-        }
-    }
+    for (std::size_t f = 0; f < plc.facets.size(); ++f)
+        if (plc.facetSurface[f] != boundSurface)
+            for (int k : plc.facets[f]) {
+                lo.minimize(plc.points[k]);
+                hi.maximize(plc.points[k]);
+            }
     const Vec3 extent = hi - lo;
     const int axis = extent[0] >= extent[1] && extent[0] >= extent[2] ? 0 : extent[1] >= extent[2] ? 1 : 2;
     const int planes = slabCount - 1;
-    std::vector<double> along(centroids.size());
-    for (std::size_t i = 0; i < centroids.size(); ++i) along[i] = centroids[i][axis];
+    std::vector<double> along; // the surface triangles' centroids on the axis
+    for (std::size_t f = 0; f < plc.facets.size(); ++f)
+        if (plc.facetSurface[f] != boundSurface) {
+            const Triangle& t = plc.facets[f];
+            along.push_back((plc.points[t[0]][axis] + plc.points[t[1]][axis] + plc.points[t[2]][axis]) / 3.0);
+        }
     std::sort(along.begin(), along.end());
     // Near each quantile, the position that crosses the fewest triangles: between the
     // Z-disks' sheets of tubules rather than along one.

@@ -112,7 +112,8 @@ void runTetmesh(const TetmeshArgs& args, const CommonFlags& flags)
     else if (!isQuiet()) {
         std::cerr << "wrote " << args.output << ": " << report.tetrahedra << " tetrahedra, " << report.points
                   << " points, dihedral angles " << report.minDihedralDeg << " to " << report.maxDihedralDeg << " deg, "
-                  << seconds << " s (TetGen -" << run.switches << ")\n";
+                  << seconds << " s (TetGen -" << run.switches
+                  << (slabReport.cuts.empty() ? std::string() : ", in " + std::to_string(slabReport.cuts.size() + 1) + " slabs") << ")\n";
         for (const TetRegionReport& r : report.regions)
             std::cerr << "  region " << r.id << ": " << r.tetrahedra << " tetrahedra, " << r.volume << " nm^3\n";
     }
