@@ -148,6 +148,7 @@ json pipelineKeyNumbers(const json& manifest, const std::string& runDir)
             k["tetrahedral"]["min_dihedral_bound_deg"] = smoothing["bound_deg"];
             k["tetrahedral"]["tetrahedra_below_bound"] = smoothing["remaining_below"];
         }
+        if (tets.contains("slabs")) k["tetrahedral"]["slabs"] = tets["slabs"].value("count", 0);
     }
     if (!thickness.empty()) k["jsr_thickness_nm"] = thickness;
     if (!network.is_null()) {
@@ -285,7 +286,10 @@ std::string writePipelineReport(const json& manifest, const std::string& runDir,
            << " to " << fmt(t["max_dihedral_deg"].get<double>(), 3) << " degrees";
         if (t.contains("tetrahedra_below_bound"))
             md << "; " << t["tetrahedra_below_bound"] << " tetrahedra with an angle below the " << fmt(t["min_dihedral_bound_deg"].get<double>())
-               << "-degree bound (TetGen cannot refine against the kept surfaces)";
+               << "-degree bound (TetGen cannot refine against the kept surfaces"
+               << (t.contains("slabs") ? " and, meshing in slabs, against the cut faces a second slab keeps" : "") << ")";
+        if (t.contains("slabs"))
+            md << "; meshed in " << t["slabs"] << " slabs, two TetGen runs at a time (docs/tetmesh.md: the volume differs from one run's by the vertices moved off the cuts)";
         md << ".\n\n| region | tetrahedra | volume (nm³) |\n|---|---|---|\n";
         for (const json& r : t["regions"]) md << "| " << r.value("id", 0) << " | " << r.value("tetrahedra", 0) << " | " << fmt(r.value("volume", 0.0), 6) << " |\n";
         md << "\n";
