@@ -9,6 +9,7 @@
 ///   (background-valued voxels too, so readers and writers see the full dims);
 /// - Gauss-Legendre quadrature nodes for the exact volumes of the ground truth.
 #include "core/gaussian_blur.h"
+#include "core/splitmix64.h"
 #include "core/volume.h"
 
 #include <openvdb/openvdb.h>
@@ -24,15 +25,6 @@
 #include <vector>
 
 namespace myomesh::phantom_detail {
-
-/// Steele, Lea and Flood's splitmix64 finaliser: a bijective 64-bit mix.
-inline std::uint64_t splitmix64(std::uint64_t x)
-{
-    x += 0x9E3779B97F4A7C15ull;
-    x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-    x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-    return x ^ (x >> 31);
-}
 
 /// 64 random bits for item \p index of random stream \p stream under \p seed.
 inline std::uint64_t randomBits(std::uint64_t seed, std::uint64_t stream, std::uint64_t index)

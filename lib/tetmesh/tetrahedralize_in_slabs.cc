@@ -1,6 +1,7 @@
 #include "tetmesh/tetrahedralize_in_slabs.h"
 
 #include "core/error.h"
+#include "core/splitmix64.h"
 
 #include <algorithm>
 #include <array>
@@ -94,14 +95,6 @@ bool insidePolygon(const std::vector<Point2>& polygon, const Point2& p)
         if ((a.y > p.y) != (b.y > p.y) && p.x < a.x + (p.y - a.y) * (b.x - a.x) / (b.y - a.y)) inside = !inside;
     }
     return inside;
-}
-
-std::uint64_t mix(std::uint64_t x)
-{
-    x += 0x9e3779b97f4a7c15ull;
-    x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
-    x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
-    return x ^ (x >> 31);
 }
 
 /// Points for TetGen's triangulation of a cut face: cell centres (jittered, so no four are
@@ -212,7 +205,7 @@ std::vector<Point2> cutFacePoints(const std::vector<std::vector<Point2>>& loops,
         }
         if (nearCell(near[k], i, j)) continue;
         const double s = std::ldexp(s0, static_cast<int>(k));
-        const std::uint64_t h = mix(key(i, j) ^ (std::uint64_t(k) << 58));
+        const std::uint64_t h = splitmix64(key(i, j) ^ (std::uint64_t(k) << 58));
         const double jx = (static_cast<double>(h & 0xffff) / 65535.0 - 0.5) * 0.3;
         const double jy = (static_cast<double>((h >> 16) & 0xffff) / 65535.0 - 0.5) * 0.3;
         const Point2 p{lo.x + (static_cast<double>(i) + 0.5 + jx) * s, lo.y + (static_cast<double>(j) + 0.5 + jy) * s};
@@ -229,19 +222,19 @@ struct CutFace {
     std::vector<Vec3> points;
 };
 
-CutFace makeCutFace(const SplitSurface& s, const std::vector<int>& slabOf, int j, int axis, double c, int boundSurface)
+/// \p below: the triangles of the slab below cut \p j, in order.
+CutFace makeCutFace(const SplitSurface& s, const std::vector<int>& below, int j, int axis, double c, int boundSurface)
 {
     const int ua = (axis + 1) % 3, va = (axis + 2) % 3;
     // The cut's edges, directed as the triangles below it have them.
     std::unordered_map<int, std::pair<int, int>> next; // from -> (to, triangle)
     std::vector<int> starts;
-    for (std::size_t t = 0; t < s.triangles.size(); ++t) {
-        if (slabOf[t] != j) continue;
+    for (int t : below) {
         const Triangle& tri = s.triangles[t];
         for (int e = 0; e < 3; ++e) {
             const int u = tri[e], v = tri[(e + 1) % 3];
             if (s.plane[u] == j && s.plane[v] == j) {
-                next[u] = {v, static_cast<int>(t)};
+                next[u] = {v, t};
                 starts.push_back(u);
             }
         }
@@ -330,7 +323,7 @@ struct CoordinateKey {
     bool operator==(const CoordinateKey& o) const { return bits == o.bits; }
 };
 struct CoordinateHash {
-    std::size_t operator()(const CoordinateKey& k) const { return mix(k.bits[0] ^ mix(k.bits[1] ^ mix(k.bits[2]))); }
+    std::size_t operator()(const CoordinateKey& k) const { return splitmix64(k.bits[0] ^ splitmix64(k.bits[1] ^ splitmix64(k.bits[2]))); }
 };
 CoordinateKey coordinateKey(const Vec3& p)
 {
@@ -499,19 +492,17 @@ TetMesh tetrahedralizeInSlabs(const TetrahedralizeOptions& options, const SlabOp
         }
     }
     for (int j = 0; j < planes; ++j) splitAlong(split, axis, cuts[j], j);
-    std::vector<int> slabOf(split.triangles.size());
+    std::vector<std::vector<int>> trianglesOf(slabCount); // by the centroid, in order
     for (std::size_t t = 0; t < split.triangles.size(); ++t) {
         const Triangle& tri = split.triangles[t];
         const double x = (split.points[tri[0]][axis] + split.points[tri[1]][axis] + split.points[tri[2]][axis]) / 3.0;
-        slabOf[t] = static_cast<int>(std::upper_bound(cuts.begin(), cuts.end(), x) - cuts.begin());
+        trianglesOf[std::upper_bound(cuts.begin(), cuts.end(), x) - cuts.begin()].push_back(static_cast<int>(t));
     }
     std::vector<CutFace> faces(planes);
-    for (int j = 0; j < planes; ++j) faces[j] = makeCutFace(split, slabOf, j, axis, cuts[j], boundSurface);
+    for (int j = 0; j < planes; ++j) faces[j] = makeCutFace(split, trianglesOf[j], j, axis, cuts[j], boundSurface);
 
     // A slab's PLC: its triangles and, in the first round (even slabs), its cut faces as
     // polygons with the placed points; in the second, the triangles the first left there.
-    std::vector<std::vector<int>> trianglesOf(slabCount);
-    for (std::size_t t = 0; t < split.triangles.size(); ++t) trianglesOf[slabOf[t]].push_back(static_cast<int>(t));
     std::vector<TetMesh> meshes(slabCount);
     std::vector<double> seconds(slabCount, 0.0);
     auto slabPlc = [&](int slab) {
