@@ -115,6 +115,34 @@ TEST(TetmeshSlabs, SlabsMeetFaceToFaceAndFillTheDomain)
     EXPECT_LT(report.maxDihedralDeg, 179.0);
 }
 
+TEST(TetmeshSlabs, CoarseBoundAcrossManyCuts)
+{
+    // The bound's edges (an icosphere of 80 triangles) span several slabs: its vertices near
+    // a cut move off it by at most a quarter of the cuts' spacing, never onto the next cut
+    // (they were moved from cut to cut and folded the bound, which a cell-wide network's 26
+    // slabs met as "cut 6 crosses the bound twice").
+    TetrahedralizeOptions o = ringAndVesicle();
+    o.boundSubdivisions = 1;
+    SlabOptions slabs;
+    slabs.slabs = 8;
+    TetMeshReport report;
+    SlabReport cut;
+    const TetMesh mesh = tetrahedralizeInSlabs(o, slabs, &report, nullptr, {}, &cut);
+    ASSERT_EQ(cut.cuts.size(), 7u);
+    EXPECT_GT(cut.nudged, 0u);
+    auto enclosedBy = [&](int marker) {
+        TriangleMesh faces;
+        faces.vertices = mesh.points;
+        for (std::size_t f = 0; f < mesh.faces.size(); ++f)
+            if (mesh.faceMarkers[f] == marker) faces.triangles.push_back(mesh.faces[f]);
+        return std::abs(enclosedVolume(faces));
+    };
+    EXPECT_NEAR(report.volume, enclosedBy(1) - enclosedBy(2) - enclosedBy(3), 1e-9 * report.volume);
+    TetMeshReport whole;
+    tetrahedralizeSurfaces(o, &whole);
+    EXPECT_NEAR(report.volume, whole.volume, 0.02 * whole.volume);
+}
+
 TEST(TetmeshSlabs, SameMeshOneOrTwoAtATime)
 {
     const TetrahedralizeOptions o = ringAndVesicle();

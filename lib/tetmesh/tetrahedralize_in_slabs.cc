@@ -479,16 +479,22 @@ TetMesh tetrahedralizeInSlabs(const TetrahedralizeOptions& options, const SlabOp
             shortest[t[e]] = std::min(shortest[t[e]], length);
             shortest[t[(e + 1) % 3]] = std::min(shortest[t[(e + 1) % 3]], length);
         }
+    // At most a quarter of the cuts' spacing: a vertex moved off one cut (the bound's edges
+    // can be longer than a slab) must not land near the next, nor be moved again by it.
+    double spacing = std::numeric_limits<double>::infinity();
+    for (int j = 1; j < planes; ++j) spacing = std::min(spacing, cuts[j] - cuts[j - 1]);
     std::size_t nudged = 0;
     for (std::size_t i = 0; i < split.points.size(); ++i) {
         if (!std::isfinite(shortest[i])) continue;
-        const double tolerance = slabs.nudgeFraction * shortest[i];
-        for (double c : cuts) {
-            const double d = split.points[i][axis] - c;
-            if (std::abs(d) < tolerance) {
-                split.points[i][axis] = c + (d >= 0 ? tolerance : -tolerance);
-                ++nudged;
-            }
+        const double tolerance = std::min(slabs.nudgeFraction * shortest[i], 0.25 * spacing);
+        const double x = split.points[i][axis];
+        const auto above = std::lower_bound(cuts.begin(), cuts.end(), x);
+        double c = above == cuts.end() ? cuts.back() : *above; // the nearest cut
+        if (above != cuts.begin() && (above == cuts.end() || x - *(above - 1) < *above - x)) c = *(above - 1);
+        const double d = x - c;
+        if (std::abs(d) < tolerance) {
+            split.points[i][axis] = c + (d >= 0 ? tolerance : -tolerance);
+            ++nudged;
         }
     }
     for (int j = 0; j < planes; ++j) splitAlong(split, axis, cuts[j], j);
