@@ -200,3 +200,29 @@ TEST(SurfaceDeparture, RejectsAnEmptySurfaceAndBadInput)
     nan.vertices[0][2] = std::nan("");
     EXPECT_THROW(surfaceDeparture(nan, sphere), Error);
 }
+
+TEST(SurfaceDeparture, InSlabsIsExactlyTheWholeSurfaces)
+{
+    // A torus and a jittered copy, measured both ways with slabs across x: the same values
+    // as with one tree, also when the reach is too short for the farthest points (they are
+    // measured again against the whole surface) and when a slab of \p to is empty.
+    const TriangleMesh torus = torusMesh(Vec3(0, 0, 0), 40, 8, 96, 24);
+    TriangleMesh jittered = torus;
+    std::mt19937 rng(4);
+    std::uniform_real_distribution<double> u(-1.5, 1.5);
+    for (Vec3& p : jittered.vertices) p += Vec3(u(rng), u(rng), u(rng));
+    jittered.vertices.emplace_back(300, 0, 0); // far beyond every slab's reach
+    const std::vector<double> cuts = {-30, -5, 12, 35, 200};
+    for (double reach : {10.0, 0.5}) {
+        using Pair = std::pair<const TriangleMesh*, const TriangleMesh*>;
+        for (const auto& [from, to] : {Pair(&torus, &jittered), Pair(&jittered, &torus)}) {
+            const SurfaceDeparture whole = surfaceDeparture(*from, *to);
+            const SurfaceDeparture slabs = surfaceDepartureInSlabs(*from, *to, 0, cuts, reach);
+            EXPECT_EQ(slabs.vertices, whole.vertices);
+            EXPECT_EQ(slabs.mean, whole.mean);
+            EXPECT_EQ(slabs.p99, whole.p99);
+            EXPECT_EQ(slabs.max, whole.max);
+        }
+    }
+    EXPECT_NEAR(surfaceDepartureInSlabs(jittered, torus, 0, cuts, 10.0).max, 300 - 48, 1e-9);
+}

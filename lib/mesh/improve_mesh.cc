@@ -1,4 +1,5 @@
 #include "mesh/improve_mesh.h"
+#include "mesh/improve_mesh_piece.h"
 
 #include "core/error.h"
 #include "mesh/collect_garbage.h"
@@ -128,6 +129,7 @@ void validateSurface(const TriangleMesh& mesh, const std::string& subject)
         else if (edges[i].forward == edges[i + 1].forward) ++misoriented;
         i = j;
     }
+    std::vector<DirEdge>().swap(edges); // 12 bytes a corner, freed before the corners' map
     if (boundary || nonManifold || misoriented)
         throw Error(subject, "not a closed oriented manifold surface: " + std::to_string(boundary) +
                                  " boundary edges (holes), " + std::to_string(nonManifold) +
@@ -201,14 +203,21 @@ constexpr std::size_t kKeepInputTreeTriangles = 4000000;
 /// The working state: the half-edge mesh plus per-pass flat arrays for the parallel parts.
 class Improver {
 public:
-    Improver(const TriangleMesh& input, const ImproveOptions& options) : o_(options), source_(input)
+    /// \p frozen (a piece of a surface, improveMeshPiece): per input vertex, whether it stays.
+    Improver(const TriangleMesh& input, const ImproveOptions& options, const std::vector<char>* frozen = nullptr)
+        : o_(options), source_(input), frozenInput_(frozen)
     {
         scale_ = {options.targetMinAngleDeg * kDeg, options.targetMaxAngleDeg * kDeg};
         build(input);
     }
 
     ImproveReport run();
-    void output(TriangleMesh& mesh, bool withMarkers);
+    /// The improved surface; \p origin (piece mode): per vertex, its input vertex or -1.
+    void output(TriangleMesh& mesh, bool withMarkers, std::vector<int>* origin = nullptr);
+    /// Piece mode: the absolute volume tolerance (the piece has no volume of its own).
+    void setVolumeSlack(double slack) { volumeSlack_ = slack; }
+    /// The input's intersecting pairs (piece mode, after run() with the guard).
+    std::vector<std::pair<int, int>> takeInputPairs() { return std::move(inputPairs_); }
     /// The input's surface and its tree, when the guard kept them for the departure
     /// (keepsInput); null otherwise.
     void takeInput(std::unique_ptr<TriangleMesh>& input, std::unique_ptr<TriangleBvh>& tree)
@@ -224,6 +233,7 @@ private:
         mesh_ = HalfEdgeMesh();
         mesh_.add_property(marker_);
         mesh_.add_property(prev_);
+        if (frozenInput_) mesh_.add_property(origin_);
         std::vector<VH> handle(input.vertices.size());
         std::vector<char> used(input.vertices.size(), 0);
         for (const Triangle& t : input.triangles) used[t[0]] = used[t[1]] = used[t[2]] = 1;
@@ -231,7 +241,10 @@ private:
         mesh_.reserve(static_cast<std::size_t>(std::count(used.begin(), used.end(), 1)), input.triangles.size() * 3 / 2,
                       input.triangles.size());
         for (std::size_t i = 0; i < input.vertices.size(); ++i)
-            if (used[i]) handle[i] = mesh_.add_vertex(input.vertices[i]);
+            if (used[i]) {
+                handle[i] = mesh_.add_vertex(input.vertices[i]);
+                if (frozenInput_) mesh_.property(origin_, handle[i]) = static_cast<int>(i);
+            }
         for (std::size_t i = 0; i < input.triangles.size(); ++i) {
             const Triangle& t = input.triangles[i];
             const FH f = mesh_.add_face(handle[t[0]], handle[t[1]], handle[t[2]]);
@@ -277,6 +290,15 @@ private:
         }
     }
     bool repairIntersections(ImproveReport& report);
+
+    /// Piece mode: a vertex of the frozen rim or band (never moved, never removed).
+    bool frozen(VH v) const
+    {
+        if (!frozenInput_) return false;
+        const int o = mesh_.property(origin_, v);
+        return o >= 0 && (*frozenInput_)[static_cast<std::size_t>(o)];
+    }
+    bool frozenAt(int v) const { return !frozenNow_.empty() && frozenNow_[static_cast<std::size_t>(v)]; }
 
     bool uniformMarker(VH v) const
     {
@@ -331,6 +353,13 @@ private:
     std::vector<int> ringStart_, ring_;
     std::vector<std::array<int, 3>> faces_;
     std::vector<int> colourStart_, colourOrder_;
+    // Piece mode (improveMeshPiece): the input's frozen flags, each vertex's input index,
+    // the flags by current index (with the rings), the absolute volume tolerance.
+    const std::vector<char>* frozenInput_ = nullptr;
+    OpenMesh::VPropHandleT<int> origin_;
+    std::vector<char> frozenNow_;
+    double volumeSlack_ = -1; // < 0: a tenth of the tolerance times the input's volume
+    std::vector<std::pair<int, int>> inputPairs_;
 };
 
 // ---------------------------------------------------------------------------------------
@@ -364,6 +393,8 @@ std::size_t Improver::flipPass()
             const VH va = mesh_.from_vertex_handle(h0), vb = mesh_.to_vertex_handle(h0);
             const VH vc = mesh_.to_vertex_handle(mesh_.next_halfedge_handle(h0));
             const VH vd = mesh_.to_vertex_handle(mesh_.next_halfedge_handle(h1));
+            // A piece changes only faces at its free vertices (others belong to other pieces).
+            if (frozenInput_ && frozen(va) && frozen(vb) && frozen(vc) && frozen(vd)) continue;
             // The quality test first: it is the cheapest and rejects most edges.
             const Vec3 a = P(va), b = P(vb), c = P(vc), d = P(vd);
             // Both well inside the target: not worth a flip.
@@ -461,6 +492,7 @@ std::size_t Improver::collapseNeedles(double shortFactor)
         }
         if (!(shortest < 0.6 * longest)) continue;
         const VH va = mesh_.from_vertex_handle(best), vb = mesh_.to_vertex_handle(best);
+        if (frozen(va) || frozen(vb)) continue;
         // Only edges short for their neighbourhood: a merely distorted triangle is left to
         // the smoothing, which keeps the resolution.
         double ringSum = 0;
@@ -510,6 +542,7 @@ std::size_t Improver::splitCaps()
         const VH va = mesh_.from_vertex_handle(longestH), vb = mesh_.to_vertex_handle(longestH);
         const VH vc = mesh_.to_vertex_handle(mesh_.next_halfedge_handle(longestH));
         if (angleBetween(P(va) - P(vc), P(vb) - P(vc)) <= maxAngle) continue;
+        if (frozen(va) && frozen(vb)) continue; // a piece's rim stays as it is
         double ringSum = 0;
         int ringCount = 0;
         for (VH v : {va, vb})
@@ -520,7 +553,8 @@ std::size_t Improver::splitCaps()
     toSplit.erase(std::unique(toSplit.begin(), toSplit.end()), toSplit.end());
     for (EH e : toSplit) {
         const HH h = mesh_.halfedge_handle(e, 0);
-        mesh_.split_copy(e, 0.5 * (P(mesh_.from_vertex_handle(h)) + P(mesh_.to_vertex_handle(h))));
+        const VH added = mesh_.split_copy(e, 0.5 * (P(mesh_.from_vertex_handle(h)) + P(mesh_.to_vertex_handle(h))));
+        if (frozenInput_) mesh_.property(origin_, added) = -1; // not an input vertex
     }
     return toSplit.size();
 }
@@ -598,7 +632,7 @@ std::size_t Improver::coarsenPass(double maxEdge)
     tbb::parallel_for(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& r) {
         for (int i = r.begin(); i < r.end(); ++i) {
             const VH v(i);
-            if (mesh_.status(v).deleted() || !uniformMarker(v)) continue;
+            if (mesh_.status(v).deleted() || frozen(v) || !uniformMarker(v)) continue;
             const Vec3 normal = vertexNormal(v);
             bool isFlat = true;
             for (auto f = mesh_.cvf_iter(v); f.is_valid() && isFlat; ++f) {
@@ -620,6 +654,7 @@ std::size_t Improver::coarsenPass(double maxEdge)
             // OpenMesh's topological test last: it costs more than the geometric ones,
             // which reject most candidates (the accepted collapses are the same).
             const VH u = mesh_.to_vertex_handle(h);
+            if (frozenInput_ && mesh_.is_boundary(u)) continue; // a piece's rim keeps its faces' edges
             const VH vc = mesh_.to_vertex_handle(mesh_.next_halfedge_handle(h));
             const VH vd = mesh_.to_vertex_handle(mesh_.next_halfedge_handle(mesh_.opposite_halfedge_handle(h)));
             if (mesh_.valence(vc) <= 3 || mesh_.valence(vd) <= 3) continue;
@@ -681,6 +716,7 @@ std::size_t Improver::refinePass()
             const HH h = mesh_.halfedge_handle(e, 0);
             const Vec3 a = P(mesh_.from_vertex_handle(h)), b = P(mesh_.to_vertex_handle(h));
             const double len = (b - a).norm();
+            if (frozen(mesh_.from_vertex_handle(h)) && frozen(mesh_.to_vertex_handle(h))) continue;
             if (len > limit && inRegion(0.5 * (a + b))) longEdges.push_back({len, e.idx()});
         }
         if (longEdges.empty()) break;
@@ -692,7 +728,8 @@ std::size_t Improver::refinePass()
             const HH h = mesh_.halfedge_handle(e, 0);
             const Vec3 a = P(mesh_.from_vertex_handle(h)), b = P(mesh_.to_vertex_handle(h));
             if ((b - a).norm() <= limit) continue; // cannot happen (edges only shrink), kept for safety
-            mesh_.split_copy(e, 0.5 * (a + b)); // split_copy: new faces keep the markers
+            const VH added = mesh_.split_copy(e, 0.5 * (a + b)); // split_copy: new faces keep the markers
+            if (frozenInput_) mesh_.property(origin_, added) = -1;
             ++splits;
         }
     }
@@ -707,6 +744,7 @@ void Improver::buildRings()
     // Called on a collected mesh (no deleted elements): vertex and face i are entries i.
     const int n = static_cast<int>(mesh_.n_vertices()), nFaces = static_cast<int>(mesh_.n_faces());
     pos_.resize(n);
+    if (frozenInput_) frozenNow_.assign(n, 0);
     ringStart_.assign(n + 1, 0);
     auto eachRingVertex = [&](VH v, auto&& f) {
         const HH h0 = mesh_.halfedge_handle(v);
@@ -721,6 +759,7 @@ void Improver::buildRings()
             const VH v(i);
             if (mesh_.status(v).deleted()) throw Error(o_.subject, "internal: rings built before the garbage collection");
             pos_[i] = P(v);
+            if (frozenInput_) frozenNow_[i] = frozen(v);
             int k = 0;
             eachRingVertex(v, [&](int) { ++k; });
             ringStart_[i + 1] = k;
@@ -854,6 +893,7 @@ std::size_t Improver::smoothPass()
             std::vector<Vec3> oldNormal;
             for (int idx = r.begin(); idx < r.end(); ++idx) {
                 const int v = colourOrder_[idx];
+                if (frozenAt(v)) continue;
                 const int* rv = &ring_[ringStart_[v]];
                 const int k = ringStart_[v + 1] - ringStart_[v];
                 const Vec3 x = pos_[v];
@@ -969,10 +1009,12 @@ void Improver::restoreVolume(double target)
     std::vector<Vec3> normal(n);
     for (int round = 0; round < 4; ++round) {
         const double v = volume();
-        if (std::fabs(v - target) <= 0.1 * o_.volumeTolerance * std::fabs(target)) return;
+        const double slack = volumeSlack_ >= 0 ? volumeSlack_ : 0.1 * o_.volumeTolerance * std::fabs(target);
+        if (std::fabs(v - target) <= slack) return;
         std::vector<double> areas(n);
         tbb::parallel_for(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& r) {
             for (int u = r.begin(); u < r.end(); ++u) {
+                if (frozenAt(u)) continue; // stays: neither moves nor counts
                 const int k = ringStart_[u + 1] - ringStart_[u];
                 Vec3 s(0, 0, 0);
                 for (int i = 0; i < k; ++i)
@@ -987,7 +1029,8 @@ void Improver::restoreVolume(double target)
         if (!(area > 0)) return;
         const double t = (target - v) / area;
         tbb::parallel_for(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& r) {
-            for (int u = r.begin(); u < r.end(); ++u) pos_[u] += t * normal[u];
+            for (int u = r.begin(); u < r.end(); ++u)
+                if (!frozenAt(u)) pos_[u] += t * normal[u];
         });
     }
 }
@@ -1004,6 +1047,11 @@ double Improver::minQuality(double* minAngle, double* maxAngle) const
                 const FH f(static_cast<int>(i));
                 if (mesh_.status(f).deleted()) continue;
                 auto it = mesh_.cfv_iter(f);
+                if (frozenInput_) { // a piece's frozen faces are another piece's work
+                    const VH u0 = *it, u1 = *++it, u2 = *++it;
+                    if (frozen(u0) && frozen(u1) && frozen(u2)) continue;
+                    it = mesh_.cfv_iter(f);
+                }
                 const Vec3 p0 = P(*it), p1 = P(*++it), p2 = P(*++it);
                 a.q = std::min(a.q, scale_.triangle(p0, p1, p2));
                 triangleAngles(p0, p1, p2, a.lo, a.hi);
@@ -1077,6 +1125,7 @@ bool Improver::repairIntersections(ImproveReport& report)
             }
             for (std::size_t i = 0; i < all.size(); ++i) {
                 const int v = all[i];
+                if (frozenAt(v)) continue;
                 pos_[v] = target[i];
                 if (!reverted[v]) reverted[v] = 1, ++count;
             }
@@ -1119,7 +1168,9 @@ ImproveReport Improver::run()
         input_->triangles.assign(faces_.begin(), faces_.end());
         auto inputCount = std::async(std::launch::async, [this] {
             auto tree = std::make_unique<TriangleBvh>(*input_);
-            const std::size_t count = findSelfIntersections(*input_, *tree).size();
+            std::vector<std::pair<int, int>> pairs = findSelfIntersections(*input_, *tree);
+            const std::size_t count = pairs.size();
+            if (frozenInput_) inputPairs_ = std::move(pairs);
             // Else freed now, not after the iterations.
             if (keepsInput(o_) && input_->triangles.size() <= kKeepInputTreeTriangles) inputTree_ = std::move(tree);
             return count;
@@ -1215,11 +1266,16 @@ void Improver::iterate(ImproveReport& report, bool guard)
     guardStep();
 }
 
-void Improver::output(TriangleMesh& mesh, bool withMarkers)
+void Improver::output(TriangleMesh& mesh, bool withMarkers, std::vector<int>* origin)
 {
     collectGarbage(mesh_, prev_, marker_);
     mesh.vertices.resize(mesh_.n_vertices());
     for (VH v : mesh_.vertices()) mesh.vertices[v.idx()] = P(v);
+    if (origin) {
+        origin->assign(mesh_.n_vertices(), -1);
+        if (frozenInput_)
+            for (VH v : mesh_.vertices()) (*origin)[static_cast<std::size_t>(v.idx())] = mesh_.property(origin_, v);
+    }
     mesh.triangles.clear();
     mesh.markers.clear();
     for (FH f : mesh_.faces()) {
@@ -1238,6 +1294,9 @@ ImproveReport improveMesh(TriangleMesh& mesh, const ImproveOptions& options)
     if (options.maxIterations < 0 || !(options.targetMinAngleDeg > 0) ||
         !(options.targetMaxAngleDeg > options.targetMinAngleDeg) || !(options.targetMaxAngleDeg < 180))
         throw Error(options.subject, "improve needs 0 < min angle < max angle < 180 degrees and iterations >= 0");
+    if (options.slabs < 0) throw Error(options.subject, "improve needs a slab count >= 0 (0: automatic)");
+    const int slabs = options.slabs == 0 ? automaticImproveSlabCount(mesh.triangles.size()) : options.slabs;
+    if (slabs > 1) return improveMeshInSlabs(mesh, options, slabs);
     // The input's surface for the departure: the guard's, with the tree it built beside the
     // iterations, or else a copy here.
     std::unique_ptr<TriangleMesh> input;
@@ -1263,6 +1322,27 @@ ImproveReport improveMesh(TriangleMesh& mesh, const ImproveOptions& options)
         tbb::parallel_invoke([&] { report.inputToResult = surfaceDeparture(*input, mesh); },
                              [&] { report.resultToInput = surfaceDeparture(mesh, *inputTree); });
     }
+    return report;
+}
+
+ImproveReport improveMeshPiece(ImproveMeshPiece& piece, const ImproveOptions& options)
+{
+    if (piece.frozen.size() != piece.mesh.vertices.size())
+        throw Error(options.subject, "internal: a piece needs a frozen flag for each vertex");
+    if (options.coarsen && !(options.coarsenEdgeLength > 0))
+        throw Error(options.subject, "internal: a piece's coarsening needs the surface's edge length");
+    ImproveOptions o = options;
+    o.measureDeparture = false;
+    ImproveReport report;
+    TriangleMesh result;
+    {
+        Improver improver(piece.mesh, o, &piece.frozen);
+        improver.setVolumeSlack(piece.volumeSlack);
+        report = improver.run();
+        piece.inputIntersections = improver.takeInputPairs();
+        improver.output(result, !piece.mesh.markers.empty(), &piece.origin);
+    }
+    piece.mesh = std::move(result);
     return report;
 }
 

@@ -10,6 +10,7 @@
 
 #include <cstddef>
 #include <string>
+#include <vector>
 
 namespace myomesh {
 
@@ -62,6 +63,14 @@ struct ImproveOptions {
     /// vertex of each mesh.
     bool measureDeparture = true;
 
+    /// Slabs (for surfaces too large for one half-edge mesh, about 250 bytes a triangle): 1
+    /// improves the whole surface at once; N > 1 cuts it across its longest axis into N
+    /// slabs of about equal vertex counts, improves each with the vertices near its cuts
+    /// frozen, then a window around each cut with everything beyond it frozen, so that the
+    /// memory follows a slab (improveMeshInSlabs); 0 chooses (automaticImproveSlabCount).
+    /// Cuts closer than the frozen bands allow are dropped; with none left it is one run.
+    int slabs = 1;
+
     std::string subject = "mesh"; ///< named in error messages (the file name)
 };
 
@@ -87,6 +96,13 @@ struct ImproveReport {
     /// From the input's vertices to the result's surface, and from the result's vertices to
     /// the input's surface (nm; when measureDeparture). Not in \c seconds.
     SurfaceDeparture inputToResult, resultToInput;
+    /// Slabs: how many were improved (1: the whole surface at once), across which axis, at
+    /// which coordinates (nm), the frozen band's half-width (nm) and the largest piece.
+    int slabs = 1;
+    int slabAxis = 0;
+    std::vector<double> slabCuts;
+    double slabMargin = 0;
+    std::size_t largestPieceTriangles = 0;
     double seconds = 0;
     bool targetMet = false; ///< every angle within [targetMinAngleDeg, targetMaxAngleDeg], no self-intersections
 };
@@ -98,5 +114,9 @@ struct ImproveReport {
 /// boundary edges (holes), non-manifold or inconsistently oriented edges and non-manifold
 /// vertices, with their counts: such meshes need a repair first.
 ImproveReport improveMesh(TriangleMesh& mesh, const ImproveOptions& options = {});
+
+/// The slab count of ImproveOptions::slabs = 0: one up to 8 M triangles (a peak of about
+/// 3.4 GB), else one slab per 4 M triangles.
+int automaticImproveSlabCount(std::size_t triangles);
 
 } // namespace myomesh

@@ -130,9 +130,10 @@ struct DisjointSets {
 void topology(const TriangleMesh& mesh, MeshQuality& q)
 {
     const std::size_t nt = mesh.triangles.size();
-    struct EdgeUse {
-        std::uint64_t key;
+    struct EdgeUse { // 12 bytes, not a 16-byte 64-bit key and index: 3 per triangle
+        std::uint32_t lo, hi;
         int triangle;
+        bool sameEdge(const EdgeUse& o) const { return lo == o.lo && hi == o.hi; }
     };
     std::vector<EdgeUse> uses;
     uses.reserve(3 * nt);
@@ -141,17 +142,17 @@ void topology(const TriangleMesh& mesh, MeshQuality& q)
         for (int k = 0; k < 3; ++k) {
             const std::uint32_t a = std::uint32_t(t[std::size_t(k)]), b = std::uint32_t(t[std::size_t((k + 1) % 3)]);
             if (a == b) continue; // a repeated index is no edge
-            uses.push_back({(std::uint64_t(std::min(a, b)) << 32) | std::max(a, b), int(i)});
+            uses.push_back({std::min(a, b), std::max(a, b), int(i)});
         }
     }
     tbb::parallel_sort(uses.begin(), uses.end(), [](const EdgeUse& x, const EdgeUse& y) {
-        return x.key < y.key || (x.key == y.key && x.triangle < y.triangle);
+        return x.lo != y.lo ? x.lo < y.lo : x.hi != y.hi ? x.hi < y.hi : x.triangle < y.triangle;
     });
 
     DisjointSets sets(nt);
     for (std::size_t b = 0; b < uses.size();) {
         std::size_t e = b + 1;
-        while (e < uses.size() && uses[e].key == uses[b].key) ++e;
+        while (e < uses.size() && uses[e].sameEdge(uses[b])) ++e;
         const std::size_t n = e - b;
         if (n == 1) ++q.boundaryEdges;
         if (n > 2) ++q.nonmanifoldEdges;
@@ -174,7 +175,7 @@ void topology(const TriangleMesh& mesh, MeshQuality& q)
     for (std::size_t i = 0; i < nt; ++i) ++F[std::size_t(component[i])];
     for (std::size_t b = 0; b < uses.size();) {
         std::size_t e = b + 1;
-        while (e < uses.size() && uses[e].key == uses[b].key) ++e;
+        while (e < uses.size() && uses[e].sameEdge(uses[b])) ++e;
         const std::size_t c = std::size_t(component[std::size_t(uses[b].triangle)]);
         ++E[c];
         if (e - b == 1) ++boundary[c];

@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -25,31 +26,12 @@ void checkFinite(const TriangleMesh& mesh)
                 throw Error("mesh", "vertex " + std::to_string(i) + " has a non-finite coordinate");
 }
 
-} // namespace
-
-SurfaceDeparture surfaceDeparture(const TriangleMesh& from, const TriangleMesh& to)
-{
-    if (from.vertices.empty()) return {};
-    if (to.triangles.empty()) throw Error("mesh", "no triangles to measure the departure from");
-    checkFinite(to);
-    checkTriangleIndices(to, "mesh");
-    return surfaceDeparture(from, TriangleBvh(to));
-}
-
-SurfaceDeparture surfaceDeparture(const TriangleMesh& from, const TriangleBvh& to)
+/// Mean, 99th percentile and maximum of \p distance (sorted here).
+SurfaceDeparture summarize(std::vector<double>& distance)
 {
     SurfaceDeparture d;
-    d.vertices = from.vertices.size();
-    if (from.vertices.empty()) return d;
-    if (to.order().empty()) throw Error("mesh", "no triangles to measure the departure from");
-    checkFinite(from);
-    std::vector<double> distance(from.vertices.size());
-    // Each query is sequential and depends on its vertex only: any split gives the same values.
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, distance.size(), 1024),
-                      [&](const tbb::blocked_range<std::size_t>& r) {
-                          for (std::size_t i = r.begin(); i != r.end(); ++i)
-                              distance[i] = to.nearest(from.vertices[i]).distance;
-                      });
+    d.vertices = distance.size();
+    if (distance.empty()) return d;
     tbb::parallel_sort(distance.begin(), distance.end());
     // Sum of the sorted values in a fixed split: the same rounding for any thread count.
     const double sum = tbb::parallel_deterministic_reduce(
@@ -67,6 +49,93 @@ SurfaceDeparture surfaceDeparture(const TriangleMesh& from, const TriangleBvh& t
     const std::size_t above = std::min(below + 1, n - 1);
     d.p99 = distance[below] + (rank - double(below)) * (distance[above] - distance[below]);
     return d;
+}
+
+/// Distances from the vertices \p which of \p from to the surface of \p to, into \p distance.
+void nearestDistances(const TriangleMesh& from, const std::vector<std::size_t>& which, const TriangleBvh& to,
+                      std::vector<double>& distance)
+{
+    // Each query is sequential and depends on its vertex only: any split gives the same values.
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, which.size(), 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i)
+            distance[which[i]] = to.nearest(from.vertices[which[i]]).distance;
+    });
+}
+
+} // namespace
+
+SurfaceDeparture surfaceDeparture(const TriangleMesh& from, const TriangleMesh& to)
+{
+    if (from.vertices.empty()) return {};
+    if (to.triangles.empty()) throw Error("mesh", "no triangles to measure the departure from");
+    checkFinite(to);
+    checkTriangleIndices(to, "mesh");
+    return surfaceDeparture(from, TriangleBvh(to));
+}
+
+SurfaceDeparture surfaceDeparture(const TriangleMesh& from, const TriangleBvh& to)
+{
+    if (from.vertices.empty()) return {};
+    if (to.order().empty()) throw Error("mesh", "no triangles to measure the departure from");
+    checkFinite(from);
+    std::vector<double> distance(from.vertices.size());
+    std::vector<std::size_t> all(from.vertices.size());
+    for (std::size_t i = 0; i < all.size(); ++i) all[i] = i;
+    nearestDistances(from, all, to, distance);
+    return summarize(distance);
+}
+
+SurfaceDeparture surfaceDepartureInSlabs(const TriangleMesh& from, const TriangleMesh& to, int axis,
+                                         const std::vector<double>& cuts, double reach)
+{
+    if (from.vertices.empty()) return {};
+    if (to.triangles.empty()) throw Error("mesh", "no triangles to measure the departure from");
+    checkFinite(from);
+    checkFinite(to);
+    checkTriangleIndices(to, "mesh");
+    const double inf = std::numeric_limits<double>::infinity();
+    auto x = [&](const Vec3& p) { return p[axis]; };
+    std::vector<double> distance(from.vertices.size());
+    std::vector<std::size_t> farther; // found beyond their slab's reach
+    std::vector<int> localOf(to.vertices.size(), -1), used;
+    for (std::size_t k = 0; k <= cuts.size(); ++k) {
+        const double lo = k == 0 ? -inf : cuts[k - 1], hi = k == cuts.size() ? inf : cuts[k];
+        std::vector<std::size_t> which;
+        for (std::size_t i = 0; i < from.vertices.size(); ++i)
+            if (x(from.vertices[i]) >= lo && x(from.vertices[i]) < hi) which.push_back(i);
+        if (which.empty()) continue;
+        TriangleMesh part; // the slab's triangles and the vertices they use
+        for (const Triangle& t : to.triangles) {
+            const double a = x(to.vertices[std::size_t(t[0])]), b = x(to.vertices[std::size_t(t[1])]),
+                         c = x(to.vertices[std::size_t(t[2])]);
+            const double tlo = std::min({a, b, c}), thi = std::max({a, b, c});
+            if (!(thi >= lo - reach && tlo <= hi + reach)) continue;
+            Triangle local;
+            for (int j = 0; j < 3; ++j) {
+                int& l = localOf[std::size_t(t[j])];
+                if (l < 0) l = int(part.vertices.size()), part.vertices.push_back(to.vertices[std::size_t(t[j])]), used.push_back(t[j]);
+                local[j] = l;
+            }
+            part.triangles.push_back(local);
+        }
+        for (int v : used) localOf[std::size_t(v)] = -1;
+        used.clear();
+        if (part.triangles.empty()) {
+            farther.insert(farther.end(), which.begin(), which.end());
+            continue;
+        }
+        nearestDistances(from, which, TriangleBvh(part), distance);
+        // A triangle left out lies wholly beyond lo - reach or hi + reach.
+        for (std::size_t i : which) {
+            const double xi = x(from.vertices[i]);
+            if (distance[i] > std::min(xi - (lo - reach), (hi + reach) - xi)) farther.push_back(i);
+        }
+    }
+    if (!farther.empty()) {
+        std::sort(farther.begin(), farther.end());
+        nearestDistances(from, farther, TriangleBvh(to), distance);
+    }
+    return summarize(distance);
 }
 
 } // namespace myomesh

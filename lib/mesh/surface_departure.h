@@ -6,6 +6,7 @@
 #include "mesh/triangle_mesh.h"
 
 #include <cstddef>
+#include <vector>
 
 namespace myomesh {
 
@@ -28,5 +29,13 @@ SurfaceDeparture surfaceDeparture(const TriangleMesh& from, const TriangleMesh& 
 /// The same against the tree of a surface built already (beside other work, or once for
 /// several meshes); the surface is not checked again.
 SurfaceDeparture surfaceDeparture(const TriangleMesh& from, const TriangleBvh& to);
+
+/// The same, with trees of one slab of \p to at a time (its triangles with a vertex within
+/// \p reach of the slab, or spanning it), so that the memory follows a slab: the slabs lie
+/// across \p axis, between the increasing \p cuts. A vertex of \p from whose nearest point
+/// so found is farther than the slab's reach is measured again against the whole surface,
+/// so the distances are exactly those of surfaceDeparture().
+SurfaceDeparture surfaceDepartureInSlabs(const TriangleMesh& from, const TriangleMesh& to, int axis,
+                                         const std::vector<double>& cuts, double reach);
 
 } // namespace myomesh

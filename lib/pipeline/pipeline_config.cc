@@ -252,8 +252,11 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
             // network's triangles 4.2x and TetGen's time by a third: volume -6e-5, area +0.75 %, mean
             // departure from the isosurface 2.2 nm, largest 16 nm, a quarter of a 59 nm voxel.
             // With 100 nm: 2.8x, area +0.37 %, largest departure 10 nm (docs/pipeline.md).
+            // Above 8 M triangles (a cell's network has 55 M) it works slab by slab, so that its
+            // memory follows a slab of 4 M triangles, not the whole surface.
             stage("improve", "improve", {"network_surface.ply"}, "network.off",
-                  {{"name", "ttubule"}, {"min-iterations", 3}, {"iterations", 6}, {"coarsen", 150.0}, {"coarsen-flatness", 25.0}}),
+                  {{"name", "ttubule"}, {"min-iterations", 3}, {"iterations", 6}, {"coarsen", 150.0}, {"coarsen-flatness", 25.0},
+                   {"slabs", 0}}),
             stage("mdl", "convert", {"network.off"}, "network.mdl", {{"name", "ttubule"}}),
             // Section 3.2 / Fig. 4G-H: tetrahedra between the bounding sphere and the network, the
             // tubes empty; the improved surface kept as it is (see em-dyad). Above 1 M triangles

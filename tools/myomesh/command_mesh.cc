@@ -135,9 +135,22 @@ void runImprove(ImproveArgs a, const CommonFlags& flags)
     MeshQualityOptions noIntersections;
     noIntersections.selfIntersections = false;
     // The input's quality on a copy beside the improvement, whose validation and half-edge
-    // mesh building leave a core idle.
-    std::future<MeshQuality> beforeQuality =
-        std::async(std::launch::async, [input = mesh, noIntersections] { return computeMeshQuality(input, noIntersections); });
+    // mesh building leave a core idle (the copy freed when measured). A surface improved in
+    // slabs is measured first instead: the copy and the two edge sorts at once would double
+    // the peak that the slabs bound (8.6 instead of about 5 GB for a cell's 55 M triangles).
+    const bool inSlabs = a.options.slabs != 1 &&
+        (a.options.slabs > 1 || automaticImproveSlabCount(mesh.triangles.size()) > 1);
+    std::future<MeshQuality> beforeQuality;
+    if (inSlabs) {
+        std::promise<MeshQuality> measured;
+        measured.set_value(computeMeshQuality(mesh, noIntersections));
+        beforeQuality = measured.get_future();
+    } else {
+        beforeQuality = std::async(std::launch::async, [input = mesh, noIntersections]() mutable {
+            const TriangleMesh measured = std::move(input);
+            return computeMeshQuality(measured, noIntersections);
+        });
+    }
     a.options.subject = a.input;
     a.options.preserveVolume = !a.noVolume;
     if (a.coarsenEdge >= 0.0) {
@@ -178,6 +191,12 @@ void runImprove(ImproveArgs a, const CommonFlags& flags)
     j["intersection_rollbacks"] = report.intersectionRollbacks;
     j["checked_each_iteration"] = report.checkedEachIteration;
     j["target_met"] = report.targetMet;
+    if (report.slabs > 1)
+        j["slabs"] = {{"count", report.slabs},
+                      {"axis", std::string(1, "xyz"[report.slabAxis])},
+                      {"cuts_nm", report.slabCuts},
+                      {"margin_nm", report.slabMargin},
+                      {"largest_piece_triangles", report.largestPieceTriangles}};
     j["volume_change"] = before.volume != 0.0 ? after.volume / before.volume - 1.0 : 0.0;
     j["departure_nm"] = {{"input_to_result", departureJson(report.inputToResult)},
                          {"result_to_input", departureJson(report.resultToInput)}};
@@ -292,6 +311,11 @@ std::vector<Command> addMeshCommands(CLI::App& app, CommonFlags& flags)
     improve->add_option("--refine", i->refineEdge, "Split edges longer than this (nm)");
     improve->add_option("--refine-region", i->region, "Refine only in this box: XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX (nm)")->delimiter(',');
     improve->add_flag("--no-volume", i->noVolume, "Do not restore the enclosed volume");
+    improve->add_option("--slabs", i->options.slabs,
+                        "Improve in this many slabs across the longest axis, so the memory follows a slab "
+                        "(0: one up to 8 M triangles, else one per 4 M)")
+        ->capture_default_str()
+        ->check(CLI::NonNegativeNumber);
     improve->add_option("--name", i->name, "Surface name (MDL object, VTK title)");
     addCommonFlags(*improve, flags);
 

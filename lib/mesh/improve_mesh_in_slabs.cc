@@ -1,0 +1,346 @@
+// improveMeshInSlabs: improveMesh of a surface too large for one half-edge mesh, one slab
+// at a time (see ImproveOptions::slabs).
+//
+// Round one improves each slab with the vertices within a margin of its cuts frozen; round
+// two improves a window around each cut, whose middle round one left frozen, with
+// everything beyond the window's own margin frozen. The margin is wider than any edge the
+// passes make, so what a piece changes lies inside it, and its guard sees every triangle
+// its moves could reach. The pieces run one after another on the current surface.
+#include "mesh/improve_mesh_piece.h"
+
+#include "core/error.h"
+#include "core/progress.h"
+#include "mesh/mesh_quality.h"
+#include "mesh/surface_departure.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace myomesh {
+namespace {
+
+constexpr std::size_t kOneRunTriangles = 8000000;
+constexpr std::size_t kSlabTriangles = 4000000;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+
+/// The whole surface while its pieces are improved: a piece's triangles die and its result
+/// is appended; the vertices it froze keep their indices.
+struct Surface {
+    std::vector<Vec3> vertices;
+    std::vector<Triangle> triangles;
+    std::vector<int> markers; ///< empty or one per triangle
+    std::vector<char> alive;  ///< per triangle
+};
+
+struct AngleRange {
+    double lo = kInf, hi = 0; // degrees
+};
+
+AngleRange angleRange(const TriangleMesh& mesh)
+{
+    auto angle = [](const Vec3& u, const Vec3& v) { return std::atan2(OpenMesh::cross(u, v).norm(), OpenMesh::dot(u, v)); };
+    return tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, mesh.triangles.size()), AngleRange{},
+        [&](const tbb::blocked_range<std::size_t>& r, AngleRange a) {
+            for (std::size_t i = r.begin(); i < r.end(); ++i) {
+                const Triangle& t = mesh.triangles[i];
+                const Vec3 &p = mesh.vertices[std::size_t(t[0])], &q = mesh.vertices[std::size_t(t[1])],
+                           &s = mesh.vertices[std::size_t(t[2])];
+                const double A = angle(q - p, s - p), B = angle(s - q, p - q), C = 3.14159265358979323846 - A - B;
+                a.lo = std::min({a.lo, A * kRadToDeg, B * kRadToDeg, C * kRadToDeg});
+                a.hi = std::max({a.hi, A * kRadToDeg, B * kRadToDeg, C * kRadToDeg});
+            }
+            return a;
+        },
+        [](AngleRange a, const AngleRange& b) { // min / max: exact, whatever the split
+            a.lo = std::min(a.lo, b.lo), a.hi = std::max(a.hi, b.hi);
+            return a;
+        });
+}
+
+/// Mean and longest edge length (each edge of a closed surface counted from both sides).
+std::pair<double, double> edgeLengths(const TriangleMesh& mesh)
+{
+    struct Acc {
+        double sum = 0, longest = 0;
+    };
+    // Fixed chunks summed in order: the same rounding for any thread count.
+    constexpr std::size_t kChunk = 1 << 16;
+    const std::size_t chunks = (mesh.triangles.size() + kChunk - 1) / kChunk;
+    std::vector<Acc> acc(chunks);
+    tbb::parallel_for(std::size_t(0), chunks, [&](std::size_t c) {
+        const std::size_t end = std::min(mesh.triangles.size(), (c + 1) * kChunk);
+        for (std::size_t i = c * kChunk; i < end; ++i)
+            for (int k = 0; k < 3; ++k) {
+                const Triangle& t = mesh.triangles[i];
+                const double len = (mesh.vertices[std::size_t(t[(k + 1) % 3])] - mesh.vertices[std::size_t(t[k])]).norm();
+                acc[c].sum += len, acc[c].longest = std::max(acc[c].longest, len);
+            }
+    });
+    double sum = 0, longest = 0;
+    for (const Acc& a : acc) sum += a.sum, longest = std::max(longest, a.longest);
+    return {sum / (3.0 * double(mesh.triangles.size())), longest};
+}
+
+/// Self-intersecting pairs of \p mesh, counted slab by slab: a pair belongs to the slab of
+/// the lowest coordinate of its six vertices along \p axis, and both its triangles have a
+/// vertex within \p reach (the longest edge) above it, so a tree of the slab's triangles
+/// reaching \p reach beyond it finds every pair the slab owns.
+std::size_t countSelfIntersectionsInSlabs(const TriangleMesh& mesh, int axis, const std::vector<double>& cuts, double reach)
+{
+    auto x = [&](int v) { return mesh.vertices[std::size_t(v)][axis]; };
+    std::vector<int> localOf(mesh.vertices.size(), -1), used;
+    std::size_t count = 0;
+    for (std::size_t k = 0; k <= cuts.size(); ++k) {
+        const double lo = k == 0 ? -kInf : cuts[k - 1], hi = k == cuts.size() ? kInf : cuts[k];
+        TriangleMesh part;
+        std::vector<double> lowest; // per part triangle
+        for (const Triangle& t : mesh.triangles) {
+            const double tlo = std::min({x(t[0]), x(t[1]), x(t[2])}), thi = std::max({x(t[0]), x(t[1]), x(t[2])});
+            if (!(thi >= lo && tlo <= hi + reach)) continue;
+            Triangle local;
+            for (int j = 0; j < 3; ++j) {
+                int& l = localOf[std::size_t(t[j])];
+                if (l < 0) l = int(part.vertices.size()), part.vertices.push_back(mesh.vertices[std::size_t(t[j])]), used.push_back(t[j]);
+                local[j] = l;
+            }
+            part.triangles.push_back(local);
+            lowest.push_back(tlo);
+        }
+        for (int v : used) localOf[std::size_t(v)] = -1;
+        used.clear();
+        if (part.triangles.empty()) continue;
+        for (const auto& [i, j] : findSelfIntersections(part)) {
+            const double owner = std::min(lowest[std::size_t(i)], lowest[std::size_t(j)]);
+            count += owner >= lo && owner < hi;
+        }
+    }
+    return count;
+}
+
+} // namespace
+
+int automaticImproveSlabCount(std::size_t triangles)
+{
+    if (triangles <= kOneRunTriangles) return 1;
+    return static_cast<int>((triangles + kSlabTriangles - 1) / kSlabTriangles);
+}
+
+ImproveReport improveMeshInSlabs(TriangleMesh& mesh, const ImproveOptions& options, int slabCount)
+{
+    const auto t0 = std::chrono::steady_clock::now();
+    // The input as the result will be measured against it: its used vertices only.
+    std::vector<int> index(mesh.vertices.size(), -1);
+    for (const Triangle& t : mesh.triangles)
+        for (int v : t) index[std::size_t(v)] = 0;
+    const bool allUsed = std::find(index.begin(), index.end(), -1) == index.end();
+    TriangleMesh usedInput;
+    if (!allUsed) {
+        for (std::size_t v = 0; v < index.size(); ++v)
+            if (index[v] == 0) index[v] = int(usedInput.vertices.size()), usedInput.vertices.push_back(mesh.vertices[v]);
+        for (const Triangle& t : mesh.triangles)
+            usedInput.triangles.push_back({index[std::size_t(t[0])], index[std::size_t(t[1])], index[std::size_t(t[2])]});
+        usedInput.markers = mesh.markers;
+    }
+    std::vector<int>().swap(index);
+    const TriangleMesh& input = allUsed ? mesh : usedInput;
+    const std::size_t inputTriangles = input.triangles.size();
+
+    // The axis, the cuts at quantiles of every 16th vertex, the margin.
+    Vec3 lo(kInf, kInf, kInf), hi(-kInf, -kInf, -kInf);
+    for (const Vec3& p : input.vertices) lo.minimize(p), hi.maximize(p);
+    const Vec3 extent = hi - lo;
+    const int axis = extent[0] >= extent[1] && extent[0] >= extent[2] ? 0 : extent[1] >= extent[2] ? 1 : 2;
+    const auto [meanEdge, longestEdge] = edgeLengths(input);
+    ImproveOptions pieceOptions = options;
+    pieceOptions.slabs = 1;
+    if (options.coarsen && !(options.coarsenEdgeLength > 0)) pieceOptions.coarsenEdgeLength = 2 * meanEdge;
+    const double margin = std::max({8 * meanEdge, 2 * longestEdge, options.coarsen ? 2 * pieceOptions.coarsenEdgeLength : 0.0,
+                                    options.refine ? 2 * options.refineEdgeLength : 0.0});
+    std::vector<double> sample;
+    for (std::size_t v = 0; v < input.vertices.size(); v += 16) sample.push_back(input.vertices[v][axis]);
+    std::sort(sample.begin(), sample.end());
+    // A slab must hold its own frozen bands and half of the windows around its cuts.
+    std::vector<double> cuts;
+    for (int j = 1; j < slabCount; ++j) {
+        const double c = sample[std::size_t(j) * sample.size() / std::size_t(slabCount)];
+        if (c - (cuts.empty() ? lo[axis] : cuts.back()) >= 8 * margin && hi[axis] - c >= 8 * margin) cuts.push_back(c);
+    }
+    if (cuts.empty()) {
+        ImproveOptions whole = options;
+        whole.slabs = 1;
+        return improveMesh(mesh, whole);
+    }
+
+    ImproveReport report;
+    report.slabs = int(cuts.size()) + 1;
+    report.slabAxis = axis;
+    report.slabCuts = cuts;
+    report.slabMargin = margin;
+    {
+        const AngleRange before = angleRange(input);
+        report.minAngleBefore = before.lo, report.maxAngleBefore = before.hi;
+    }
+    report.volumeBefore = enclosedVolume(input);
+
+    Surface s;
+    s.vertices = input.vertices;
+    s.triangles = input.triangles;
+    s.markers = input.markers;
+    s.alive.assign(s.triangles.size(), 1);
+    if (!options.measureDeparture) { // the input is not needed again
+        usedInput = TriangleMesh();
+        if (allUsed) mesh = TriangleMesh();
+    }
+    const bool withMarkers = !s.markers.empty();
+    std::vector<int> localOf; // per surface vertex, during a piece
+
+    // Improves the surface's triangles with a vertex in [low, high], those in (freeLow,
+    // freeHigh) free; round one counts the input's intersecting pairs owned by [ownLow, ownHigh).
+    auto improvePiece = [&](double low, double high, double freeLow, double freeHigh, bool own, double ownLow,
+                            double ownHigh) {
+        auto x = [&](int v) { return s.vertices[std::size_t(v)][axis]; };
+        auto inWindow = [&](int v) { return x(v) >= low && x(v) <= high; };
+        std::vector<char> take(s.triangles.size(), 0);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, s.triangles.size()), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t i = r.begin(); i < r.end(); ++i) {
+                const Triangle& t = s.triangles[i];
+                take[i] = s.alive[i] && (inWindow(t[0]) || inWindow(t[1]) || inWindow(t[2]));
+            }
+        });
+        std::vector<std::size_t> taken;
+        for (std::size_t i = 0; i < take.size(); ++i)
+            if (take[i]) taken.push_back(i);
+        std::vector<char>().swap(take);
+        if (taken.empty()) return;
+        ImproveMeshPiece piece;
+        std::vector<int> globalOf;
+        localOf.assign(s.vertices.size(), -1);
+        for (std::size_t i : taken)
+            for (int v : s.triangles[i]) localOf[std::size_t(v)] = 0;
+        for (std::size_t v = 0; v < localOf.size(); ++v)
+            if (localOf[v] == 0) {
+                localOf[v] = int(globalOf.size());
+                globalOf.push_back(int(v));
+                piece.mesh.vertices.push_back(s.vertices[v]);
+                const double xv = s.vertices[v][axis];
+                piece.frozen.push_back(!(xv > freeLow && xv < freeHigh));
+            }
+        piece.mesh.triangles.reserve(taken.size());
+        for (std::size_t i : taken) {
+            const Triangle& t = s.triangles[i];
+            piece.mesh.triangles.push_back({localOf[std::size_t(t[0])], localOf[std::size_t(t[1])], localOf[std::size_t(t[2])]});
+            if (withMarkers) piece.mesh.markers.push_back(s.markers[i]);
+        }
+        std::vector<int>().swap(localOf);
+        report.largestPieceTriangles = std::max(report.largestPieceTriangles, taken.size());
+        piece.volumeSlack = 0.1 * options.volumeTolerance * std::fabs(report.volumeBefore) * double(taken.size()) /
+            double(inputTriangles);
+        const ImproveReport r = improveMeshPiece(piece, pieceOptions);
+        report.iterations = std::max(report.iterations, r.iterations);
+        report.flips += r.flips;
+        report.collapses += r.collapses;
+        report.capSplits += r.capSplits;
+        report.verticesRemoved += r.verticesRemoved;
+        report.edgesSplit += r.edgesSplit;
+        report.verticesMoved += r.verticesMoved;
+        report.intersectionRepairs += r.intersectionRepairs;
+        report.verticesReverted += r.verticesReverted;
+        report.intersectionRollbacks += r.intersectionRollbacks;
+        report.checkedEachIteration = report.checkedEachIteration || r.checkedEachIteration;
+        if (own)
+            for (const auto& [i, j] : piece.inputIntersections) {
+                double owner = kInf;
+                for (std::size_t t : {taken[std::size_t(i)], taken[std::size_t(j)]})
+                    for (int v : s.triangles[t]) owner = std::min(owner, x(v));
+                report.selfIntersectionsBefore += owner >= ownLow && owner < ownHigh;
+            }
+
+        // The result in place of the piece: frozen vertices by their index, the others new.
+        std::vector<int> target(piece.mesh.vertices.size());
+        std::size_t frozenKept = 0;
+        for (std::size_t l = 0; l < target.size(); ++l) {
+            const int o = piece.origin[l];
+            if (o >= 0 && piece.frozen[std::size_t(o)]) {
+                target[l] = globalOf[std::size_t(o)];
+                if (!(s.vertices[std::size_t(target[l])] == piece.mesh.vertices[l]))
+                    throw Error(options.subject, "internal: a frozen vertex of a slab moved");
+                ++frozenKept;
+            } else {
+                target[l] = int(s.vertices.size());
+                s.vertices.push_back(piece.mesh.vertices[l]);
+            }
+        }
+        if (frozenKept != std::size_t(std::count(piece.frozen.begin(), piece.frozen.end(), 1)))
+            throw Error(options.subject, "internal: a frozen vertex of a slab was removed");
+        for (std::size_t i : taken) s.alive[i] = 0;
+        for (std::size_t i = 0; i < piece.mesh.triangles.size(); ++i) {
+            const Triangle& t = piece.mesh.triangles[i];
+            s.triangles.push_back({target[std::size_t(t[0])], target[std::size_t(t[1])], target[std::size_t(t[2])]});
+            s.alive.push_back(1);
+            if (withMarkers) s.markers.push_back(piece.mesh.markers[i]);
+        }
+        if (s.vertices.size() > std::size_t(std::numeric_limits<int>::max()))
+            throw Error(options.subject, "too many vertices for improve in slabs");
+    };
+
+    const std::size_t k = cuts.size();
+    {
+        Progress progress("improve: " + std::to_string(k + 1) + " slabs and " + std::to_string(k) + " windows", 2 * k + 1);
+        for (std::size_t j = 0; j <= k; ++j) {
+            const double below = j == 0 ? -kInf : cuts[j - 1], above = j == k ? kInf : cuts[j];
+            improvePiece(below - margin, above + margin, below + margin, above - margin, true, below, above);
+            progress.advance();
+        }
+        for (double c : cuts) {
+            improvePiece(c - 3 * margin, c + 3 * margin, c - 2 * margin, c + 2 * margin, false, 0, 0);
+            progress.advance();
+        }
+    }
+
+    // The result: the live triangles and the vertices they use, in order.
+    TriangleMesh result;
+    {
+        std::vector<int> at(s.vertices.size(), -1);
+        for (std::size_t i = 0; i < s.triangles.size(); ++i)
+            if (s.alive[i])
+                for (int v : s.triangles[i]) at[std::size_t(v)] = 0;
+        for (std::size_t v = 0; v < at.size(); ++v)
+            if (at[v] == 0) at[v] = int(result.vertices.size()), result.vertices.push_back(s.vertices[v]);
+        for (std::size_t i = 0; i < s.triangles.size(); ++i) {
+            if (!s.alive[i]) continue;
+            const Triangle& t = s.triangles[i];
+            result.triangles.push_back({at[std::size_t(t[0])], at[std::size_t(t[1])], at[std::size_t(t[2])]});
+            if (withMarkers) result.markers.push_back(s.markers[i]);
+        }
+    }
+    s = Surface();
+
+    report.volumeAfter = enclosedVolume(result);
+    const AngleRange after = angleRange(result);
+    report.minAngleAfter = after.lo, report.maxAngleAfter = after.hi;
+    report.targetMet = after.lo >= options.targetMinAngleDeg && after.hi <= options.targetMaxAngleDeg;
+    if (options.checkSelfIntersections || options.repairSelfIntersections) {
+        report.selfIntersections = countSelfIntersectionsInSlabs(result, axis, cuts, edgeLengths(result).second);
+        if (options.checkSelfIntersections) report.targetMet = report.targetMet && report.selfIntersections == 0;
+    }
+    report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (options.measureDeparture) {
+        report.inputToResult = surfaceDepartureInSlabs(input, result, axis, cuts, margin);
+        report.resultToInput = surfaceDepartureInSlabs(result, input, axis, cuts, margin);
+    }
+    mesh = std::move(result);
+    return report;
+}
+
+} // namespace myomesh
