@@ -46,6 +46,16 @@ std::array<int, 3> sorted(const Triangle& t)
     return s;
 }
 
+/// The volume that the mesh's faces of \p marker enclose.
+double enclosedByFaces(const TetMesh& mesh, int marker)
+{
+    TriangleMesh faces;
+    faces.vertices = mesh.points;
+    for (std::size_t f = 0; f < mesh.faces.size(); ++f)
+        if (mesh.faceMarkers[f] == marker) faces.triangles.push_back(mesh.faces[f]);
+    return std::abs(enclosedVolume(faces));
+}
+
 TEST(TetmeshSlabs, SlabsMeetFaceToFaceAndFillTheDomain)
 {
     const TetrahedralizeOptions o = ringAndVesicle();
@@ -98,13 +108,7 @@ TEST(TetmeshSlabs, SlabsMeetFaceToFaceAndFillTheDomain)
     // The same domain as the whole run, but for the vertices nudged off the cuts; each
     // lumen is left empty: its faces enclose its volume, and the volumes add up.
     EXPECT_NEAR(report.volume, whole.volume, 1e-3 * whole.volume);
-    auto enclosedBy = [&](int marker) {
-        TriangleMesh faces;
-        faces.vertices = mesh.points;
-        for (std::size_t f = 0; f < mesh.faces.size(); ++f)
-            if (mesh.faceMarkers[f] == marker) faces.triangles.push_back(mesh.faces[f]);
-        return std::abs(enclosedVolume(faces));
-    };
+    auto enclosedBy = [&](int marker) { return enclosedByFaces(mesh, marker); };
     const double ring = enclosedVolume(o.surfaces[0].mesh), vesicle = enclosedVolume(o.surfaces[1].mesh);
     EXPECT_NEAR(enclosedBy(2), ring, 2e-3 * ring);
     EXPECT_NEAR(enclosedBy(3), vesicle, 1e-9 * vesicle); // no cut: not nudged
@@ -130,13 +134,7 @@ TEST(TetmeshSlabs, CoarseBoundAcrossManyCuts)
     const TetMesh mesh = tetrahedralizeInSlabs(o, slabs, &report, nullptr, {}, &cut);
     ASSERT_EQ(cut.cuts.size(), 7u);
     EXPECT_GT(cut.nudged, 0u);
-    auto enclosedBy = [&](int marker) {
-        TriangleMesh faces;
-        faces.vertices = mesh.points;
-        for (std::size_t f = 0; f < mesh.faces.size(); ++f)
-            if (mesh.faceMarkers[f] == marker) faces.triangles.push_back(mesh.faces[f]);
-        return std::abs(enclosedVolume(faces));
-    };
+    auto enclosedBy = [&](int marker) { return enclosedByFaces(mesh, marker); };
     EXPECT_NEAR(report.volume, enclosedBy(1) - enclosedBy(2) - enclosedBy(3), 1e-9 * report.volume);
     TetMeshReport whole;
     tetrahedralizeSurfaces(o, &whole);

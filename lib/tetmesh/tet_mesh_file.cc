@@ -101,17 +101,51 @@ std::string base64(const unsigned char* data, std::size_t size)
     return out;
 }
 
-/// A DataArray's values in VTK XML's inline binary form (header_type UInt64, no
-/// compression): the byte count and the values, base64-encoded as one stream, as VTK reads
-/// them.
-template <typename T>
-std::string vtkBinary(const std::vector<T>& values)
+/// One base64 stream written as it comes, 48 kB at a time: a whole array's stream in memory
+/// (with its copies) took more than the mesh itself for a cell's 61 M tetrahedra.
+class Base64Stream {
+public:
+    explicit Base64Stream(TextFile& file) : file_(file) { pending_.reserve(kChunk); }
+    void write(const void* data, std::size_t size)
+    {
+        const unsigned char* p = static_cast<const unsigned char*>(data);
+        while (size > 0) {
+            const std::size_t n = std::min(size, kChunk - pending_.size());
+            pending_.insert(pending_.end(), p, p + n);
+            p += n, size -= n;
+            if (pending_.size() == kChunk) file_.put(base64(pending_.data(), kChunk)), pending_.clear();
+        }
+    }
+    /// The last bytes, padded, and the line's end.
+    void finish()
+    {
+        file_.put(base64(pending_.data(), pending_.size()) + "\n");
+        pending_.clear();
+    }
+
+private:
+    static constexpr std::size_t kChunk = 3 * 16384; // whole quartets until the end
+    TextFile& file_;
+    std::vector<unsigned char> pending_;
+};
+
+/// A DataArray's \p count values valueAt(i) in VTK XML's inline binary form (header_type
+/// UInt64, no compression): the byte count and the values, base64-encoded as one stream,
+/// as VTK reads them.
+template <typename T, typename ValueAt>
+void putVtkBinary(TextFile& file, std::size_t count, ValueAt valueAt)
 {
-    const std::uint64_t bytes = values.size() * sizeof(T);
-    std::vector<unsigned char> stream(sizeof bytes + bytes);
-    std::memcpy(stream.data(), &bytes, sizeof bytes);
-    if (bytes) std::memcpy(stream.data() + sizeof bytes, values.data(), bytes);
-    return base64(stream.data(), stream.size()) + "\n";
+    Base64Stream out(file);
+    const std::uint64_t bytes = count * sizeof(T);
+    out.write(&bytes, sizeof bytes);
+    std::vector<T> buffer;
+    buffer.reserve(4096);
+    for (std::size_t i = 0; i < count; ++i) {
+        buffer.push_back(static_cast<T>(valueAt(i)));
+        if (buffer.size() == 4096) out.write(buffer.data(), buffer.size() * sizeof(T)), buffer.clear();
+    }
+    out.write(buffer.data(), buffer.size() * sizeof(T));
+    out.finish();
 }
 
 /// Provenance as comment lines with the given prefix.
@@ -212,29 +246,24 @@ void writeTetgenSet(const std::string& path, const TetMesh& mesh, const TetMeshW
 
 void writeVtu(const std::string& path, const TetMesh& mesh, const TetMeshWriteOptions& o)
 {
-    // Binary (base64): four fifths of the ASCII file, about half its writing time.
-    std::vector<double> points(3 * mesh.points.size());
-    for (std::size_t i = 0; i < mesh.points.size(); ++i)
-        for (int k = 0; k < 3; ++k) points[3 * i + k] = mesh.points[i][k];
-    std::vector<std::int32_t> connectivity(4 * mesh.tetrahedra.size()), offsets(mesh.tetrahedra.size());
-    for (std::size_t t = 0; t < mesh.tetrahedra.size(); ++t) {
-        for (int k = 0; k < 4; ++k) connectivity[4 * t + k] = mesh.tetrahedra[t][k];
-        offsets[t] = static_cast<std::int32_t>(4 * (t + 1));
-    }
-    const std::vector<std::uint8_t> types(mesh.tetrahedra.size(), 10); // VTK_TETRA
-    const std::vector<std::int32_t> regions(mesh.regions.begin(), mesh.regions.end());
+    // Binary (base64): four fifths of the ASCII file, about half its writing time; streamed,
+    // so the writing needs no copy of the mesh.
+    const std::vector<Tetrahedron>& tets = mesh.tetrahedra;
     TextFile f(path);
     f.put("<?xml version=\"1.0\"?>\n");
     f.put(xmlComment(o.provenance));
     f.put("<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<UnstructuredGrid>\n");
-    f.print("<Piece NumberOfPoints=\"%zu\" NumberOfCells=\"%zu\">\n", mesh.points.size(), mesh.tetrahedra.size());
-    f.put("<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"binary\">\n" + vtkBinary(points));
-    f.put("</DataArray>\n</Points>\n<Cells>\n<DataArray type=\"Int32\" Name=\"connectivity\" format=\"binary\">\n" +
-          vtkBinary(connectivity));
-    f.put("</DataArray>\n<DataArray type=\"Int32\" Name=\"offsets\" format=\"binary\">\n" + vtkBinary(offsets));
-    f.put("</DataArray>\n<DataArray type=\"UInt8\" Name=\"types\" format=\"binary\">\n" + vtkBinary(types));
-    f.put("</DataArray>\n</Cells>\n<CellData Scalars=\"region\">\n<DataArray type=\"Int32\" Name=\"region\" format=\"binary\">\n" +
-          vtkBinary(regions));
+    f.print("<Piece NumberOfPoints=\"%zu\" NumberOfCells=\"%zu\">\n", mesh.points.size(), tets.size());
+    f.put("<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"binary\">\n");
+    putVtkBinary<double>(f, 3 * mesh.points.size(), [&](std::size_t i) { return mesh.points[i / 3][int(i % 3)]; });
+    f.put("</DataArray>\n</Points>\n<Cells>\n<DataArray type=\"Int32\" Name=\"connectivity\" format=\"binary\">\n");
+    putVtkBinary<std::int32_t>(f, 4 * tets.size(), [&](std::size_t i) { return tets[i / 4][i % 4]; });
+    f.put("</DataArray>\n<DataArray type=\"Int32\" Name=\"offsets\" format=\"binary\">\n");
+    putVtkBinary<std::int32_t>(f, tets.size(), [](std::size_t t) { return 4 * (t + 1); });
+    f.put("</DataArray>\n<DataArray type=\"UInt8\" Name=\"types\" format=\"binary\">\n");
+    putVtkBinary<std::uint8_t>(f, tets.size(), [](std::size_t) { return 10; }); // VTK_TETRA
+    f.put("</DataArray>\n</Cells>\n<CellData Scalars=\"region\">\n<DataArray type=\"Int32\" Name=\"region\" format=\"binary\">\n");
+    putVtkBinary<std::int32_t>(f, tets.size(), [&](std::size_t t) { return mesh.regions[t]; });
     f.put("</DataArray>\n</CellData>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n");
     f.close();
     f.commit();
