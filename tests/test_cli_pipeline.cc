@@ -265,6 +265,17 @@ TEST(CliRun, LmNetworkPresetOnThePhantom)
     for (int bin = 0; bin < 10; ++bin) anglesBelow += histogram[bin].get<std::size_t>();
     EXPECT_LE(below, anglesBelow);
     EXPECT_LT(below, tets["tetrahedra"].get<std::size_t>() / 1000);
+
+    // Improve in slabs, as a cell's network needs: the volume still within 2 % of the truth,
+    // and the report says how the surface was made.
+    const json sliced = parse(runMyomesh("run --preset lm-network " + q(dir.file("lm/image.tif")) + " -o " + q(dir.file("run")) +
+                                         " --from improve --set improve.slabs=2 --json"));
+    EXPECT_EQ(sliced["surfaces"]["ttubule"]["improved_in_slabs"], 2);
+    EXPECT_NEAR(sliced["against_truth"]["ttubule"]["mesh_vs_truth_percent"].get<double>(), 0.0, 2.0);
+    EXPECT_LT(sliced["surfaces"]["ttubule"]["departure_from_isosurface_nm"]["max"].get<double>(), 25.0);
+    std::ifstream report(dir.file("run/report.md"));
+    const std::string text((std::istreambuf_iterator<char>(report)), std::istreambuf_iterator<char>());
+    EXPECT_NE(text.find("ttubule was improved in 2 slabs"), std::string::npos);
 }
 
 TEST(CliRun, LmNetworkPresetOnTheEmPhantom)

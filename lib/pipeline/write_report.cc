@@ -122,6 +122,7 @@ json pipelineKeyNumbers(const json& manifest, const std::string& runDir)
             // What the quality improvement (and coarsening) cost in shape.
             if (command == "improve" && r.contains("departure_nm"))
                 entry["departure_from_isosurface_nm"] = r["departure_nm"]["input_to_result"];
+            if (command == "improve" && r.contains("slabs")) entry["improved_in_slabs"] = r["slabs"].value("count", 0);
             surface[name] = entry; // improve comes after surface, so the improved mesh wins
             if (name.find("jsr") != std::string::npos && q["area"].get<double>() > 0.0)
                 thickness["mesh_2V_over_A_nm"] = 2.0 * q["volume"].get<double>() / q["area"].get<double>();
@@ -278,6 +279,11 @@ std::string writePipelineReport(const json& manifest, const std::string& runDir,
                 md << "– | – | – | – | – | – |\n";
             }
         }
+        for (const auto& [n, s] : k["surfaces"].items())
+            if (s.contains("improved_in_slabs"))
+                md << "\n" << n << " was improved in " << s["improved_in_slabs"]
+                   << " slabs and the windows around their cuts (docs/meshing.md, \"Slabs\"): the surface is too large for one "
+                      "half-edge mesh.\n";
         md << "\n";
     }
     if (k.contains("tetrahedral")) {
