@@ -172,22 +172,6 @@ void validateSurface(const TriangleMesh& mesh, const std::string& subject)
                                  "repair the mesh before improving it");
 }
 
-/// \p mesh without the vertices no triangle uses (they are not on its surface), in order:
-/// the vertices the Improver starts from.
-TriangleMesh usedSurface(const TriangleMesh& mesh)
-{
-    TriangleMesh used;
-    std::vector<int> index(mesh.vertices.size(), -1);
-    for (const Triangle& t : mesh.triangles)
-        for (int v : t) index[std::size_t(v)] = 0;
-    for (std::size_t v = 0; v < index.size(); ++v)
-        if (index[v] == 0) index[v] = int(used.vertices.size()), used.vertices.push_back(mesh.vertices[v]);
-    used.triangles.reserve(mesh.triangles.size());
-    for (const Triangle& t : mesh.triangles)
-        used.triangles.push_back({index[std::size_t(t[0])], index[std::size_t(t[1])], index[std::size_t(t[2])]});
-    return used;
-}
-
 /// Whether the self-intersection guard's copy of the input (and its tree) serves the
 /// departure: without refinement it is the input's used surface.
 bool keepsInput(const ImproveOptions& o) { return o.measureDeparture && o.repairSelfIntersections && !o.refine; }
@@ -1295,13 +1279,13 @@ ImproveReport improveMesh(TriangleMesh& mesh, const ImproveOptions& options)
         !(options.targetMaxAngleDeg > options.targetMinAngleDeg) || !(options.targetMaxAngleDeg < 180))
         throw Error(options.subject, "improve needs 0 < min angle < max angle < 180 degrees and iterations >= 0");
     if (options.slabs < 0) throw Error(options.subject, "improve needs a slab count >= 0 (0: automatic)");
-    const int slabs = options.slabs == 0 ? automaticImproveSlabCount(mesh.triangles.size()) : options.slabs;
+    const int slabs = improveSlabCount(options, mesh.triangles.size());
     if (slabs > 1) return improveMeshInSlabs(mesh, options, slabs);
     // The input's surface for the departure: the guard's, with the tree it built beside the
     // iterations, or else a copy here.
     std::unique_ptr<TriangleMesh> input;
     std::unique_ptr<TriangleBvh> inputTree;
-    if (options.measureDeparture && !keepsInput(options)) input = std::make_unique<TriangleMesh>(usedSurface(mesh));
+    if (options.measureDeparture && !keepsInput(options)) input = std::make_unique<TriangleMesh>(submesh(mesh, {})); // the used vertices
     ImproveReport report;
     { // the half-edge meshes are freed before the result's tree is built
         Improver improver(mesh, options);

@@ -119,4 +119,8 @@ ImproveReport improveMesh(TriangleMesh& mesh, const ImproveOptions& options = {}
 /// 3.4 GB), else one slab per 4 M triangles.
 int automaticImproveSlabCount(std::size_t triangles);
 
+/// The slab count that \p options.slabs asks for on \p triangles (above 1: improveMesh works
+/// in slabs, unless no cut has room).
+int improveSlabCount(const ImproveOptions& options, std::size_t triangles);
+
 } // namespace myomesh

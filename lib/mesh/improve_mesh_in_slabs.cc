@@ -36,10 +36,8 @@ constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 /// The whole surface while its pieces are improved: a piece's triangles die and its result
 /// is appended; the vertices it froze keep their indices.
 struct Surface {
-    std::vector<Vec3> vertices;
-    std::vector<Triangle> triangles;
-    std::vector<int> markers; ///< empty or one per triangle
-    std::vector<char> alive;  ///< per triangle
+    TriangleMesh mesh;
+    std::vector<char> alive; ///< per triangle
 };
 
 struct AngleRange {
@@ -98,30 +96,18 @@ std::pair<double, double> edgeLengths(const TriangleMesh& mesh)
 /// reaching \p reach beyond it finds every pair the slab owns.
 std::size_t countSelfIntersectionsInSlabs(const TriangleMesh& mesh, int axis, const std::vector<double>& cuts, double reach)
 {
-    auto x = [&](int v) { return mesh.vertices[std::size_t(v)][axis]; };
-    std::vector<int> localOf(mesh.vertices.size(), -1), used;
     std::size_t count = 0;
     for (std::size_t k = 0; k <= cuts.size(); ++k) {
         const double lo = k == 0 ? -kInf : cuts[k - 1], hi = k == cuts.size() ? kInf : cuts[k];
-        TriangleMesh part;
-        std::vector<double> lowest; // per part triangle
-        for (const Triangle& t : mesh.triangles) {
-            const double tlo = std::min({x(t[0]), x(t[1]), x(t[2])}), thi = std::max({x(t[0]), x(t[1]), x(t[2])});
-            if (!(thi >= lo && tlo <= hi + reach)) continue;
-            Triangle local;
-            for (int j = 0; j < 3; ++j) {
-                int& l = localOf[std::size_t(t[j])];
-                if (l < 0) l = int(part.vertices.size()), part.vertices.push_back(mesh.vertices[std::size_t(t[j])]), used.push_back(t[j]);
-                local[j] = l;
-            }
-            part.triangles.push_back(local);
-            lowest.push_back(tlo);
-        }
-        for (int v : used) localOf[std::size_t(v)] = -1;
-        used.clear();
+        const TriangleMesh part = submesh(mesh, trianglesAcross(mesh, axis, lo, hi + reach));
         if (part.triangles.empty()) continue;
+        auto lowest = [&](int i) {
+            const Triangle& t = part.triangles[std::size_t(i)];
+            return std::min({part.vertices[std::size_t(t[0])][axis], part.vertices[std::size_t(t[1])][axis],
+                             part.vertices[std::size_t(t[2])][axis]});
+        };
         for (const auto& [i, j] : findSelfIntersections(part)) {
-            const double owner = std::min(lowest[std::size_t(i)], lowest[std::size_t(j)]);
+            const double owner = std::min(lowest(i), lowest(j));
             count += owner >= lo && owner < hi;
         }
     }
@@ -136,23 +122,22 @@ int automaticImproveSlabCount(std::size_t triangles)
     return static_cast<int>((triangles + kSlabTriangles - 1) / kSlabTriangles);
 }
 
+int improveSlabCount(const ImproveOptions& options, std::size_t triangles)
+{
+    return options.slabs == 0 ? automaticImproveSlabCount(triangles) : options.slabs;
+}
+
 ImproveReport improveMeshInSlabs(TriangleMesh& mesh, const ImproveOptions& options, int slabCount)
 {
     const auto t0 = std::chrono::steady_clock::now();
     // The input as the result will be measured against it: its used vertices only.
-    std::vector<int> index(mesh.vertices.size(), -1);
+    std::vector<char> used(mesh.vertices.size(), 0);
     for (const Triangle& t : mesh.triangles)
-        for (int v : t) index[std::size_t(v)] = 0;
-    const bool allUsed = std::find(index.begin(), index.end(), -1) == index.end();
+        for (int v : t) used[std::size_t(v)] = 1;
+    const bool allUsed = std::find(used.begin(), used.end(), 0) == used.end();
+    std::vector<char>().swap(used);
     TriangleMesh usedInput;
-    if (!allUsed) {
-        for (std::size_t v = 0; v < index.size(); ++v)
-            if (index[v] == 0) index[v] = int(usedInput.vertices.size()), usedInput.vertices.push_back(mesh.vertices[v]);
-        for (const Triangle& t : mesh.triangles)
-            usedInput.triangles.push_back({index[std::size_t(t[0])], index[std::size_t(t[1])], index[std::size_t(t[2])]});
-        usedInput.markers = mesh.markers;
-    }
-    std::vector<int>().swap(index);
+    if (!allUsed) usedInput = submesh(mesh, {});
     const TriangleMesh& input = allUsed ? mesh : usedInput;
     const std::size_t inputTriangles = input.triangles.size();
 
@@ -194,55 +179,38 @@ ImproveReport improveMeshInSlabs(TriangleMesh& mesh, const ImproveOptions& optio
     report.volumeBefore = enclosedVolume(input);
 
     Surface s;
-    s.vertices = input.vertices;
-    s.triangles = input.triangles;
-    s.markers = input.markers;
-    s.alive.assign(s.triangles.size(), 1);
+    s.mesh = input;
+    s.alive.assign(s.mesh.triangles.size(), 1);
     if (!options.measureDeparture) { // the input is not needed again
         usedInput = TriangleMesh();
         if (allUsed) mesh = TriangleMesh();
     }
-    const bool withMarkers = !s.markers.empty();
-    std::vector<int> localOf; // per surface vertex, during a piece
+    const bool withMarkers = !s.mesh.markers.empty();
 
     // Improves the surface's triangles with a vertex in [low, high], those in (freeLow,
     // freeHigh) free; round one counts the input's intersecting pairs owned by [ownLow, ownHigh).
     auto improvePiece = [&](double low, double high, double freeLow, double freeHigh, bool own, double ownLow,
                             double ownHigh) {
-        auto x = [&](int v) { return s.vertices[std::size_t(v)][axis]; };
+        std::vector<Vec3>& vertices = s.mesh.vertices;
+        std::vector<Triangle>& triangles = s.mesh.triangles;
+        auto x = [&](int v) { return vertices[std::size_t(v)][axis]; };
         auto inWindow = [&](int v) { return x(v) >= low && x(v) <= high; };
-        std::vector<char> take(s.triangles.size(), 0);
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, s.triangles.size()), [&](const tbb::blocked_range<std::size_t>& r) {
+        std::vector<char> take(triangles.size(), 0);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, triangles.size()), [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t i = r.begin(); i < r.end(); ++i) {
-                const Triangle& t = s.triangles[i];
+                const Triangle& t = triangles[i];
                 take[i] = s.alive[i] && (inWindow(t[0]) || inWindow(t[1]) || inWindow(t[2]));
             }
         });
         std::vector<std::size_t> taken;
         for (std::size_t i = 0; i < take.size(); ++i)
             if (take[i]) taken.push_back(i);
-        std::vector<char>().swap(take);
         if (taken.empty()) return;
         ImproveMeshPiece piece;
         std::vector<int> globalOf;
-        localOf.assign(s.vertices.size(), -1);
-        for (std::size_t i : taken)
-            for (int v : s.triangles[i]) localOf[std::size_t(v)] = 0;
-        for (std::size_t v = 0; v < localOf.size(); ++v)
-            if (localOf[v] == 0) {
-                localOf[v] = int(globalOf.size());
-                globalOf.push_back(int(v));
-                piece.mesh.vertices.push_back(s.vertices[v]);
-                const double xv = s.vertices[v][axis];
-                piece.frozen.push_back(!(xv > freeLow && xv < freeHigh));
-            }
-        piece.mesh.triangles.reserve(taken.size());
-        for (std::size_t i : taken) {
-            const Triangle& t = s.triangles[i];
-            piece.mesh.triangles.push_back({localOf[std::size_t(t[0])], localOf[std::size_t(t[1])], localOf[std::size_t(t[2])]});
-            if (withMarkers) piece.mesh.markers.push_back(s.markers[i]);
-        }
-        std::vector<int>().swap(localOf);
+        piece.mesh = submesh(s.mesh, take, &globalOf);
+        std::vector<char>().swap(take);
+        for (const Vec3& p : piece.mesh.vertices) piece.frozen.push_back(!(p[axis] > freeLow && p[axis] < freeHigh));
         report.largestPieceTriangles = std::max(report.largestPieceTriangles, taken.size());
         piece.volumeSlack = 0.1 * options.volumeTolerance * std::fabs(report.volumeBefore) * double(taken.size()) /
             double(inputTriangles);
@@ -262,7 +230,7 @@ ImproveReport improveMeshInSlabs(TriangleMesh& mesh, const ImproveOptions& optio
             for (const auto& [i, j] : piece.inputIntersections) {
                 double owner = kInf;
                 for (std::size_t t : {taken[std::size_t(i)], taken[std::size_t(j)]})
-                    for (int v : s.triangles[t]) owner = std::min(owner, x(v));
+                    for (int v : triangles[t]) owner = std::min(owner, x(v));
                 report.selfIntersectionsBefore += owner >= ownLow && owner < ownHigh;
             }
 
@@ -273,12 +241,12 @@ ImproveReport improveMeshInSlabs(TriangleMesh& mesh, const ImproveOptions& optio
             const int o = piece.origin[l];
             if (o >= 0 && piece.frozen[std::size_t(o)]) {
                 target[l] = globalOf[std::size_t(o)];
-                if (!(s.vertices[std::size_t(target[l])] == piece.mesh.vertices[l]))
+                if (!(vertices[std::size_t(target[l])] == piece.mesh.vertices[l]))
                     throw Error(options.subject, "internal: a frozen vertex of a slab moved");
                 ++frozenKept;
             } else {
-                target[l] = int(s.vertices.size());
-                s.vertices.push_back(piece.mesh.vertices[l]);
+                target[l] = int(vertices.size());
+                vertices.push_back(piece.mesh.vertices[l]);
             }
         }
         if (frozenKept != std::size_t(std::count(piece.frozen.begin(), piece.frozen.end(), 1)))
@@ -286,11 +254,11 @@ ImproveReport improveMeshInSlabs(TriangleMesh& mesh, const ImproveOptions& optio
         for (std::size_t i : taken) s.alive[i] = 0;
         for (std::size_t i = 0; i < piece.mesh.triangles.size(); ++i) {
             const Triangle& t = piece.mesh.triangles[i];
-            s.triangles.push_back({target[std::size_t(t[0])], target[std::size_t(t[1])], target[std::size_t(t[2])]});
+            triangles.push_back({target[std::size_t(t[0])], target[std::size_t(t[1])], target[std::size_t(t[2])]});
             s.alive.push_back(1);
-            if (withMarkers) s.markers.push_back(piece.mesh.markers[i]);
+            if (withMarkers) s.mesh.markers.push_back(piece.mesh.markers[i]);
         }
-        if (s.vertices.size() > std::size_t(std::numeric_limits<int>::max()))
+        if (vertices.size() > std::size_t(std::numeric_limits<int>::max()))
             throw Error(options.subject, "too many vertices for improve in slabs");
     };
 
@@ -309,21 +277,7 @@ ImproveReport improveMeshInSlabs(TriangleMesh& mesh, const ImproveOptions& optio
     }
 
     // The result: the live triangles and the vertices they use, in order.
-    TriangleMesh result;
-    {
-        std::vector<int> at(s.vertices.size(), -1);
-        for (std::size_t i = 0; i < s.triangles.size(); ++i)
-            if (s.alive[i])
-                for (int v : s.triangles[i]) at[std::size_t(v)] = 0;
-        for (std::size_t v = 0; v < at.size(); ++v)
-            if (at[v] == 0) at[v] = int(result.vertices.size()), result.vertices.push_back(s.vertices[v]);
-        for (std::size_t i = 0; i < s.triangles.size(); ++i) {
-            if (!s.alive[i]) continue;
-            const Triangle& t = s.triangles[i];
-            result.triangles.push_back({at[std::size_t(t[0])], at[std::size_t(t[1])], at[std::size_t(t[2])]});
-            if (withMarkers) result.markers.push_back(s.markers[i]);
-        }
-    }
+    TriangleMesh result = submesh(s.mesh, s.alive);
     s = Surface();
 
     report.volumeAfter = enclosedVolume(result);

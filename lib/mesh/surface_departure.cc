@@ -51,14 +51,18 @@ SurfaceDeparture summarize(std::vector<double>& distance)
     return d;
 }
 
-/// Distances from the vertices \p which of \p from to the surface of \p to, into \p distance.
-void nearestDistances(const TriangleMesh& from, const std::vector<std::size_t>& which, const TriangleBvh& to,
+/// Distances from the vertices \p which of \p from (all when null) to the surface of \p to,
+/// into \p distance.
+void nearestDistances(const TriangleMesh& from, const std::vector<std::size_t>* which, const TriangleBvh& to,
                       std::vector<double>& distance)
 {
+    const std::size_t n = which ? which->size() : from.vertices.size();
     // Each query is sequential and depends on its vertex only: any split gives the same values.
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, which.size(), 1024), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i)
-            distance[which[i]] = to.nearest(from.vertices[which[i]]).distance;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t k = r.begin(); k != r.end(); ++k) {
+            const std::size_t i = which ? (*which)[k] : k;
+            distance[i] = to.nearest(from.vertices[i]).distance;
+        }
     });
 }
 
@@ -79,9 +83,7 @@ SurfaceDeparture surfaceDeparture(const TriangleMesh& from, const TriangleBvh& t
     if (to.order().empty()) throw Error("mesh", "no triangles to measure the departure from");
     checkFinite(from);
     std::vector<double> distance(from.vertices.size());
-    std::vector<std::size_t> all(from.vertices.size());
-    for (std::size_t i = 0; i < all.size(); ++i) all[i] = i;
-    nearestDistances(from, all, to, distance);
+    nearestDistances(from, nullptr, to, distance);
     return summarize(distance);
 }
 
@@ -97,34 +99,18 @@ SurfaceDeparture surfaceDepartureInSlabs(const TriangleMesh& from, const Triangl
     auto x = [&](const Vec3& p) { return p[axis]; };
     std::vector<double> distance(from.vertices.size());
     std::vector<std::size_t> farther; // found beyond their slab's reach
-    std::vector<int> localOf(to.vertices.size(), -1), used;
     for (std::size_t k = 0; k <= cuts.size(); ++k) {
         const double lo = k == 0 ? -inf : cuts[k - 1], hi = k == cuts.size() ? inf : cuts[k];
         std::vector<std::size_t> which;
         for (std::size_t i = 0; i < from.vertices.size(); ++i)
             if (x(from.vertices[i]) >= lo && x(from.vertices[i]) < hi) which.push_back(i);
         if (which.empty()) continue;
-        TriangleMesh part; // the slab's triangles and the vertices they use
-        for (const Triangle& t : to.triangles) {
-            const double a = x(to.vertices[std::size_t(t[0])]), b = x(to.vertices[std::size_t(t[1])]),
-                         c = x(to.vertices[std::size_t(t[2])]);
-            const double tlo = std::min({a, b, c}), thi = std::max({a, b, c});
-            if (!(thi >= lo - reach && tlo <= hi + reach)) continue;
-            Triangle local;
-            for (int j = 0; j < 3; ++j) {
-                int& l = localOf[std::size_t(t[j])];
-                if (l < 0) l = int(part.vertices.size()), part.vertices.push_back(to.vertices[std::size_t(t[j])]), used.push_back(t[j]);
-                local[j] = l;
-            }
-            part.triangles.push_back(local);
-        }
-        for (int v : used) localOf[std::size_t(v)] = -1;
-        used.clear();
+        const TriangleMesh part = submesh(to, trianglesAcross(to, axis, lo - reach, hi + reach));
         if (part.triangles.empty()) {
             farther.insert(farther.end(), which.begin(), which.end());
             continue;
         }
-        nearestDistances(from, which, TriangleBvh(part), distance);
+        nearestDistances(from, &which, TriangleBvh(part), distance);
         // A triangle left out lies wholly beyond lo - reach or hi + reach.
         for (std::size_t i : which) {
             const double xi = x(from.vertices[i]);
@@ -133,7 +119,7 @@ SurfaceDeparture surfaceDepartureInSlabs(const TriangleMesh& from, const Triangl
     }
     if (!farther.empty()) {
         std::sort(farther.begin(), farther.end());
-        nearestDistances(from, farther, TriangleBvh(to), distance);
+        nearestDistances(from, &farther, TriangleBvh(to), distance);
     }
     return summarize(distance);
 }

@@ -32,6 +32,14 @@ struct TriangleMesh {
 /// result has them, with 0 for the triangles of the side that had none.
 void appendMesh(TriangleMesh& mesh, const TriangleMesh& other);
 
+/// The triangles i of \p mesh with keep[i] (every one when \p keep is empty), in order, with
+/// their markers and the vertices they use, in index order; \p originalVertex, when given,
+/// receives each of those vertices' index in \p mesh.
+TriangleMesh submesh(const TriangleMesh& mesh, const std::vector<char>& keep, std::vector<int>* originalVertex = nullptr);
+
+/// Per triangle of \p mesh: whether its extent along \p axis meets [lo, hi] (a mask for submesh).
+std::vector<char> trianglesAcross(const TriangleMesh& mesh, int axis, double lo, double hi);
+
 /// Throws Error(\p subject) naming the first triangle with a vertex index out of range.
 void checkTriangleIndices(const TriangleMesh& mesh, const std::string& subject = "mesh");
 

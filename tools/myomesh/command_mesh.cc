@@ -138,8 +138,7 @@ void runImprove(ImproveArgs a, const CommonFlags& flags)
     // mesh building leave a core idle (the copy freed when measured). A surface improved in
     // slabs is measured first instead: the copy and the two edge sorts at once would double
     // the peak that the slabs bound (8.6 instead of about 5 GB for a cell's 55 M triangles).
-    const bool inSlabs = a.options.slabs != 1 &&
-        (a.options.slabs > 1 || automaticImproveSlabCount(mesh.triangles.size()) > 1);
+    const bool inSlabs = improveSlabCount(a.options, mesh.triangles.size()) > 1;
     std::future<MeshQuality> beforeQuality;
     if (inSlabs) {
         std::promise<MeshQuality> measured;
