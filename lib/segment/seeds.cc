@@ -12,6 +12,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -346,24 +347,40 @@ std::vector<Seed> detectSeeds(const GridT& image, const DetectSeedsOptions& opti
         });
     }
 
-    // Diffusion: explicit steps between two grids of the same topology (v starts as v0
-    // itself: three vector grids alive, not four, on a cell-wide stack 12 bytes a voxel less).
-    openvdb::Vec3SGrid::Ptr v = v0, next = v0->deepCopy();
-    for (int iteration = 0; iteration < options.iterations; ++iteration) {
-        const auto outLeaves = mutableLeaves(next->tree());
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, outLeaves.size()), [&](const tbb::blocked_range<std::size_t>& r) {
+    // Diffusion: explicit steps in place, one layer of leaves (one leaf origin x) at a time.
+    // A layer's new values wait aside until the next layer, which reads the old ones across
+    // their common face, is computed: two layers of scratch instead of a second grid (on a
+    // cell-wide stack 12 bytes a voxel less), and every voxel gets the value it got from two
+    // grids. v starts as v0 itself.
+    openvdb::Vec3SGrid::Ptr v = v0;
+    using VecLeaf = openvdb::Vec3SGrid::TreeType::LeafNodeType;
+    std::vector<VecLeaf*> layered = mutableLeaves(v->tree());
+    std::stable_sort(layered.begin(), layered.end(),
+                     [](const VecLeaf* a, const VecLeaf* b) { return a->origin().x() < b->origin().x(); });
+    std::vector<std::size_t> layerStart;
+    for (std::size_t l = 0; l < layered.size(); ++l)
+        if (l == 0 || layered[l]->origin().x() != layered[l - 1]->origin().x()) layerStart.push_back(l);
+    layerStart.push_back(layered.size());
+    std::size_t widest = 0;
+    for (std::size_t s = 0; s + 1 < layerStart.size(); ++s) widest = std::max(widest, layerStart[s + 1] - layerStart[s]);
+    using LeafValues = std::array<Vec3s, VecLeaf::SIZE>;
+    std::vector<LeafValues> computed(widest), waiting(widest);
+    auto diffuseLayer = [&](std::size_t begin, std::size_t end, std::vector<LeafValues>& out) {
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(begin, end), [&](const tbb::blocked_range<std::size_t>& r) {
             auto vAcc = v->getConstAccessor();
             auto wAcc = weights->getConstAccessor();
             for (std::size_t l = r.begin(); l != r.end(); ++l) {
-                // The three grids share one topology: neighbours inside the leaf are read from
+                // The two grids share one topology: neighbours inside the leaf are read from
                 // its buffers, only those across a leaf face through the accessors.
-                const auto* vLeaf = vAcc.probeConstLeaf(outLeaves[l]->origin());
-                const auto* wLeaf = wAcc.probeConstLeaf(outLeaves[l]->origin());
-                if (!vLeaf || !wLeaf) throw Error("(seeds)", "internal: the diffusion grids differ in topology");
+                const VecLeaf* vLeaf = layered[l];
+                const auto* wLeaf = wAcc.probeConstLeaf(vLeaf->origin());
+                if (!wLeaf) throw Error("(seeds)", "internal: the diffusion grids differ in topology");
                 const Vec3s* vb = vLeaf->buffer().data();
                 const Vec3s* wb = wLeaf->buffer().data();
                 const auto& active = vLeaf->getValueMask();
-                for (auto it = outLeaves[l]->beginValueOn(); it; ++it) {
+                Vec3s* result = out[l - begin].data();
+                std::copy(vb, vb + VecLeaf::SIZE, result);
+                for (auto it = vLeaf->cbeginValueOn(); it; ++it) {
                     const openvdb::Index n = it.pos();
                     const Vec3s a = vb[n], wPlus = wb[n];
                     Vec3s sum(0.0f);
@@ -386,16 +403,31 @@ std::vector<Seed> detectSeeds(const GridT& image, const DetectSeedsOptions& opti
                             if (vAcc.probeValue(m, b)) sum += wAcc.getValue(m)[axis] * (b - a);
                         }
                     }
-                    it.setValue(a + sum);
+                    result[n] = a + sum;
                 }
             }
         });
-        std::swap(v, next);
+    };
+    auto store = [&](std::size_t begin, std::size_t end, const std::vector<LeafValues>& values) {
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(begin, end), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t l = r.begin(); l != r.end(); ++l)
+                std::copy(values[l - begin].begin(), values[l - begin].end(), layered[l]->buffer().data());
+        });
+    };
+    for (int iteration = 0; iteration < options.iterations; ++iteration) {
+        std::size_t waitingLayer = layerStart.size(); // none
+        for (std::size_t s = 0; s + 1 < layerStart.size(); ++s) {
+            diffuseLayer(layerStart[s], layerStart[s + 1], computed);
+            if (waitingLayer < layerStart.size()) store(layerStart[waitingLayer], layerStart[waitingLayer + 1], waiting);
+            std::swap(computed, waiting);
+            waitingLayer = s;
+        }
+        if (waitingLayer < layerStart.size()) store(layerStart[waitingLayer], layerStart[waitingLayer + 1], waiting);
     }
     weights.reset();
     v0.reset();
-    next.reset();
-    releaseFreedMemory(); // the march that follows maps its own memory
+    std::vector<LeafValues>().swap(computed);
+    std::vector<LeafValues>().swap(waiting);
 
     // Critical points: sources (maxima of I) and sinks (minima), tested in nm.
     const Vec3d h = voxelSizeNm(image);
@@ -419,6 +451,8 @@ std::vector<Seed> detectSeeds(const GridT& image, const DetectSeedsOptions& opti
                 if (source || sink) perLeaf[l].push_back({c, source, sink});
             }
     });
+    v.reset();
+    releaseFreedMemory(); // the march that follows maps its own memory
 
     const LinearKey key(image.evalActiveVoxelBoundingBox());
     std::vector<std::pair<std::uint64_t, Coord>> sources, sinks;

@@ -58,7 +58,8 @@ struct DetectSeedsOptions {
 /// centroid, ties to the smallest linear index (z, then y, then x). Seeds are sorted by
 /// linear index and unclassified (className ""); a voxel both a source and a sink (a flat
 /// region) gives one seed. Over active voxels only, parallel over leaves, the same result for
-/// any thread count. Errors: Error("(input)", ...) when the image has no active voxels.
+/// any thread count. Memory: the image and two vector grids (v and the weights, 24 bytes an
+/// active voxel); the diffusion updates v in place, a layer of leaves at a time. Errors: Error("(input)", ...) when the image has no active voxels.
 template <typename GridT>
 std::vector<Seed> detectSeeds(const GridT& image, const DetectSeedsOptions& options = {});
 
