@@ -188,6 +188,33 @@ TEST(FastMarching, EikonalAccuracyUnitSpeed)
     EXPECT_FLOAT_EQ(timeAt(d, Coord(29, 29, 29)), 87.0f);
 }
 
+// Seeds at the centres of all 8000 leaves of a 160^3 volume: every leaf has its block from
+// the start, and the blocks retire as the time passes their corners, so the arena packs the
+// live blocks into fewer chunks several times while the march goes on. With unit speed the
+// time field is the tiling of one leaf's (a voxel's time comes from its own seed's side; at
+// equal distances the neighbour leaf's voxels have the same times), so every voxel must have
+// exactly the time of the march on that one leaf, whatever was moved where.
+TEST(FastMarching, BlocksPackedDuringTheMarchKeepTheirState)
+{
+    const std::vector<SegmentClass> classes = {{"a", 1}};
+    auto cell = uniformGrid(Coord(8));
+    const auto one = multiSeededFastMarching(*cell, {seedAt(*cell, Coord(4), "a")}, classes);
+    auto big = uniformGrid(Coord(160));
+    std::vector<Seed> seeds;
+    for (int k = 4; k < 160; k += 8)
+        for (int j = 4; j < 160; j += 8)
+            for (int i = 4; i < 160; i += 8) seeds.push_back(seedAt(*big, Coord(i, j, k), "a"));
+    const auto r = multiSeededFastMarching(*big, seeds, classes);
+    EXPECT_EQ(r.classes[0].voxels, 160u * 160u * 160u);
+    EXPECT_EQ(r.classes[0].seeds, 8000u);
+    std::size_t compared = 0;
+    for (auto it = r.arrivalTime->cbeginValueOn(); it; ++it, ++compared) {
+        const Coord c = it.getCoord();
+        ASSERT_EQ(*it, timeAt(one, Coord(c.x() % 8, c.y() % 8, c.z() % 8))) << c;
+    }
+    EXPECT_EQ(compared, 160u * 160u * 160u);
+}
+
 TEST(FastMarching, AnisotropicVoxels)
 {
     auto image = uniformGrid(Coord(21, 21, 21), Vec3d(1.0, 1.0, 3.0));

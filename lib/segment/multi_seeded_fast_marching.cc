@@ -3,13 +3,13 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "core/volume.h"
+#include "segment/block_arena.h"
 #include "segment/segment_common.h"
 
 #include <openvdb/tools/Count.h>
 #include <openvdb/tools/Prune.h>
 #include <tbb/parallel_for.h>
 
-#include <sys/mman.h>
 
 #include <algorithm>
 #include <chrono>
@@ -29,27 +29,57 @@ using namespace segment_detail;
 using openvdb::Coord;
 using openvdb::Vec3d;
 
+namespace {
+
+/// What the speed F = exp(-alpha |grad I|) of a voxel needs beside its neighbours: alpha, the
+/// [0, 255] normalisation of the intensities and the voxel size.
+struct SpeedParameters {
+    double alpha = 0.0, scale = 0.0, hmin = 1.0;
+    Vec3d h{1.0};
+    template <typename GridT>
+    SpeedParameters(const GridT& image, double alphaIn) : alpha(alphaIn)
+    {
+        if (!(alpha >= 0.0) || !std::isfinite(alpha)) throw Error("--alpha", "must be a finite number >= 0");
+        h = voxelSizeNm(image);
+        hmin = std::min({h.x(), h.y(), h.z()});
+        if (image.tree().activeVoxelCount() == 0) return;
+        const auto range = openvdb::tools::minMax(image.tree());
+        const double span = double(range.max()) - double(range.min());
+        scale = span > 0.0 ? 255.0 / span : 0.0;
+    }
+    template <typename ValueT, typename ProbeT>
+    float operator()(ValueT value, ProbeT&& probe) const
+    {
+        return float(std::exp(-alpha * gradientFromNeighbours(value, probe, h, hmin, scale).length()));
+    }
+};
+
+} // namespace
+
 template <typename GridT>
 openvdb::FloatGrid::Ptr fastMarchingSpeed(const GridT& image, double alpha)
 {
-    if (!(alpha >= 0.0) || !std::isfinite(alpha)) throw Error("--alpha", "must be a finite number >= 0");
+    const SpeedParameters speedOf(image, alpha);
     auto speed = openvdb::FloatGrid::create(0.0f);
     speed->setTransform(image.transform().copy());
     speed->setName("speed");
     speed->tree().topologyUnion(image.tree());
     speed->tree().voxelizeActiveTiles(true);
     if (image.tree().activeVoxelCount() == 0) return speed;
-    const auto range = openvdb::tools::minMax(image.tree());
-    const double span = double(range.max()) - double(range.min());
-    const double scale = span > 0.0 ? 255.0 / span : 0.0; // the [0, 255] normalisation
-    const Vec3d h = voxelSizeNm(image);
-    const double hmin = std::min({h.x(), h.y(), h.z()});
     const auto leaves = mutableLeaves(speed->tree());
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size()), [&](const tbb::blocked_range<std::size_t>& r) {
         auto acc = image.getConstAccessor();
+        using ValueT = typename GridT::ValueType;
         for (std::size_t l = r.begin(); l != r.end(); ++l)
-            for (auto it = leaves[l]->beginValueOn(); it; ++it)
-                it.setValue(float(std::exp(-alpha * gradientAt(acc, it.getCoord(), h, hmin, scale).length())));
+            for (auto it = leaves[l]->beginValueOn(); it; ++it) {
+                const Coord c = it.getCoord();
+                auto probe = [&](int axis, int step, ValueT& value) {
+                    Coord n = c;
+                    n[axis] += step;
+                    return acc.probeValue(n, value);
+                };
+                it.setValue(speedOf(acc.getValue(c), probe));
+            }
     });
     return speed;
 }
@@ -106,6 +136,7 @@ template <typename ValueT>
 struct alignas(64) MarchBlock {
     std::int32_t neighbour[6]; // the face neighbours' leaf indices (-1: none)
     std::uint32_t remaining;   // active voxels not frozen yet
+    std::uint32_t leaf;        // the leaf's index (the arena moves blocks: blockOf_[leaf] follows)
     const ValueT* value;       // the leaf's values
     double minValue, maxValue; // their range (NaN when a value is NaN)
     MarchCell cell[512];       // 64-byte aligned, so that a z-row of 8 voxels spans 3 lines
@@ -113,66 +144,10 @@ struct alignas(64) MarchBlock {
     bool inside(double lo, double hi) const { return minValue >= lo && maxValue <= hi; }
 };
 
-/// The march blocks, carved from 2 MB chunks (mapped as the front needs them, asked to be
-/// backed by huge pages where the system allows it: the march jumps between many blocks, and
-/// with 4 KB pages most of its time would go to TLB misses). Given-back blocks are reused
-/// first, so the arena's size follows the blocks alive at once, not the volume; the chunks
-/// are unmapped at the end of the march (not kept by malloc), so that a second march (the
-/// em-dyad recipe's pass 3) does not add its arena to the first one's.
-template <typename BlockT>
-class BlockArena {
-public:
-    static constexpr std::size_t kChunkBytes = std::size_t(2) << 20;
-    static constexpr std::size_t kPerChunk = kChunkBytes / sizeof(BlockT);
-    static_assert(kPerChunk > 0, "a block fits a chunk");
-    BlockArena() = default;
-    BlockArena(const BlockArena&) = delete;
-    BlockArena& operator=(const BlockArena&) = delete;
-    ~BlockArena()
-    {
-        for (void* p : chunks_) munmap(p, kChunkBytes);
-    }
-    BlockT* make()
-    {
-        if (!free_.empty()) {
-            BlockT* b = free_.back();
-            free_.pop_back();
-            return b;
-        }
-        if (used_ == kPerChunk || chunks_.empty()) {
-            chunks_.push_back(mapChunk());
-            used_ = 0;
-        }
-        return static_cast<BlockT*>(chunks_.back()) + used_++;
-    }
-    void giveBack(BlockT* b) { free_.push_back(b); }
-
-private:
-    /// A 2 MB-aligned 2 MB mapping (4 MB mapped, the ends beyond the aligned chunk unmapped).
-    static void* mapChunk()
-    {
-        const std::size_t span = 2 * kChunkBytes;
-        void* p = mmap(nullptr, span, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
-        if (p == MAP_FAILED) throw std::bad_alloc();
-        const std::uintptr_t start = reinterpret_cast<std::uintptr_t>(p);
-        const std::uintptr_t aligned = (start + kChunkBytes - 1) & ~std::uintptr_t(kChunkBytes - 1);
-        if (aligned > start) munmap(p, aligned - start);
-        if (aligned + kChunkBytes < start + span)
-            munmap(reinterpret_cast<void*>(aligned + kChunkBytes), start + span - aligned - kChunkBytes);
-        void* chunk = reinterpret_cast<void*>(aligned);
-#ifdef MADV_HUGEPAGE
-        madvise(chunk, kChunkBytes, MADV_HUGEPAGE);
-#endif
-        return chunk;
-    }
-    std::vector<void*> chunks_; // blocks are trivially destructible: unmapped with their chunk
-    std::vector<BlockT*> free_;
-    std::size_t used_ = 0;
-};
-
-/// What the march needs of one leaf, in one record: its active mask, its values, the speed
-/// values, its face neighbours (-1: none) and, once its block is given back, its leaves in
-/// the output grids (where the labels and times of its frozen voxels are read from then).
+/// What the march needs of one leaf, in one record: its active mask, its values, the given
+/// speed values (null: computed from the values when the block is allocated), its face
+/// neighbours (-1: none) and, once its block is given back, its leaves in the output grids
+/// (where the labels and times of its frozen voxels are read from then).
 template <typename ValueT>
 struct LeafRecord {
     openvdb::util::NodeMask<3> active;
@@ -183,9 +158,9 @@ struct LeafRecord {
     std::int32_t neighbour[6] = {-1, -1, -1, -1, -1, -1};
 };
 
-/// The image's leaves with their face neighbours, the speed leaves in the same order and
-/// the march blocks: neighbour steps are offset arithmetic inside a leaf and one table
-/// look-up across a leaf face, with no tree traversal.
+/// The image's leaves with their face neighbours, the given speed leaves in the same order
+/// (or what computing the speed needs) and the march blocks: neighbour steps are offset
+/// arithmetic inside a leaf and one table look-up across a leaf face, with no tree traversal.
 template <typename GridT>
 class MarchDomain {
 public:
@@ -195,9 +170,11 @@ public:
     static_assert(LeafT::DIM == 8, "8^3 leaves expected");
     static_assert(std::is_trivially_destructible<Block>::value, "blocks are freed with their chunk");
 
-    MarchDomain(const GridT& image, const openvdb::FloatGrid& speed, openvdb::Int32Grid& labels,
-                openvdb::FloatGrid& times, const std::vector<int>& classLabels)
-        : image_(image), labels_(labels), times_(times), classLabels_(classLabels)
+    /// Speeds from \p speed, or when it is null computed from the image with \p speedOf as
+    /// the blocks are allocated (no speed grid beside the blocks: 4 bytes a voxel less).
+    MarchDomain(const GridT& image, const openvdb::FloatGrid* speed, const SpeedParameters& speedOf,
+                openvdb::Int32Grid& labels, openvdb::FloatGrid& times, const std::vector<int>& classLabels)
+        : image_(image), speedOf_(speedOf), labels_(labels), times_(times), classLabels_(classLabels)
     {
         for (auto it = image.tree().cbeginLeaf(); it; ++it) leaves_.push_back(&*it);
         if (leaves_.size() >= (std::size_t(1) << 23))
@@ -207,7 +184,6 @@ public:
         records_.resize(leaves_.size());
         blockOf_.assign(leaves_.size(), nullptr);
         auto acc = image.getConstAccessor();
-        auto speedAcc = speed.getConstAccessor();
         for (std::size_t l = 0; l < leaves_.size(); ++l) {
             LeafRecord<ValueT>& r = records_[l];
             const Coord origin = leaves_[l]->origin();
@@ -217,8 +193,8 @@ public:
                 const LeafT* n = acc.probeConstLeaf(o);
                 r.neighbour[d] = n ? std::int32_t(index_.at(n)) : -1;
             }
-            const auto* speedLeaf = speedAcc.probeConstLeaf(origin);
-            if (!speedLeaf && !leaves_[l]->isEmpty())
+            const auto* speedLeaf = speed ? speed->tree().probeConstLeaf(origin) : nullptr;
+            if (speed && !speedLeaf && !leaves_[l]->isEmpty())
                 throw Error("(speed)", "the speed image does not cover the active voxels of the image");
             r.active = leaves_[l]->getValueMask();
             r.value = leaves_[l]->buffer().data();
@@ -345,6 +321,7 @@ public:
         records_[leaf].time = timeLeaf->buffer().data();
         blockOf_[leaf] = &done_;
         arena_.giveBack(b);
+        if (arena_.wantsCompaction()) arena_.compact([this](Block* moved) { blockOf_[moved->leaf] = moved; });
     }
 
     /// Adds to \p count[i] the voxels left outside class i's range (boundary voxels of class i
@@ -385,9 +362,12 @@ private:
         Block* b = blockOf_[leaf] = arena_.make();
         std::copy(r.neighbour, r.neighbour + 6, b->neighbour);
         b->remaining = r.active.countOn();
+        b->leaf = leaf;
         b->value = r.value;
         for (int n = 0; n < 512; ++n)
             b->cell[n] = {kUnset, r.active.isOn(n) ? 0 : kInactive, r.speed ? r.speed[n] : 0.0f, {kUnset, kUnset, kUnset}};
+        if (!r.speed) // computed here, not kept in a grid beside the blocks: 4 bytes a voxel less
+            for (auto it = r.active.beginOn(); it; ++it) b->cell[it.pos()].speed = speedAt(r, it.pos());
         double lo = std::numeric_limits<double>::infinity(), hi = -lo;
         bool nan = false;
         for (int n = 0; n < 512; ++n) {
@@ -398,6 +378,28 @@ private:
         b->minValue = nan ? std::numeric_limits<double>::quiet_NaN() : lo;
         b->maxValue = nan ? std::numeric_limits<double>::quiet_NaN() : hi;
         return b;
+    }
+
+    /// fastMarchingSpeed's value at offset \p n of the leaf of \p r, from the leaf and its face
+    /// neighbours' records.
+    float speedAt(const LeafRecord<ValueT>& r, openvdb::Index n) const
+    {
+        auto probe = [&](int axis, int step, ValueT& value) {
+            const openvdb::Index shift = openvdb::Index(6 - 3 * axis), stride = openvdb::Index(1) << shift;
+            const openvdb::Index local = (n >> shift) & 7u;
+            if (step < 0 ? local > 0u : local < 7u) {
+                const openvdb::Index m = step < 0 ? n - stride : n + stride;
+                value = r.value[m];
+                return r.active.isOn(m);
+            }
+            const std::int32_t l = r.neighbour[2 * axis + (step > 0 ? 1 : 0)];
+            if (l < 0) return false;
+            const LeafRecord<ValueT>& q = records_[std::size_t(l)];
+            const openvdb::Index m = step < 0 ? n + 7u * stride : n - 7u * stride;
+            value = q.value[m];
+            return q.active.isOn(m);
+        };
+        return speedOf_(r.value[n], probe);
     }
 
     void writeLeaf(const Block& b, openvdb::Int32Tree::LeafNodeType& labels, openvdb::FloatTree::LeafNodeType& times) const
@@ -418,6 +420,7 @@ private:
     }
 
     const GridT& image_;
+    const SpeedParameters& speedOf_;
     openvdb::Int32Grid& labels_;
     openvdb::FloatGrid& times_;
     const std::vector<int>& classLabels_;
@@ -520,18 +523,103 @@ private:
     std::size_t size_ = 0, capacity_ = 0;
 };
 
+/// Lists of queue entries in 8 KB pages from one pool (2 MB chunks, like the blocks): a
+/// bucket grows a page at a time and gives its pages back when it is served, so the queue's
+/// memory is its entries' (vectors that double kept a third more spare; a cell-wide stack's
+/// queue holds 100 M entries). The chunks are unmapped at the end.
+class EntryPages {
+public:
+    static constexpr std::size_t kEntries = 1023;
+    struct Page {
+        Page* next;
+        std::uint64_t entry[kEntries];
+    };
+    static_assert(sizeof(Page) == 8192, "8 KB pages");
+    /// A list of pages, entries appended at the tail's cursor (a push touches the list and
+    /// the entry's slot only).
+    struct List {
+        Page* head = nullptr;
+        Page* tail = nullptr;
+        std::uint64_t* cursor = nullptr;
+        std::uint64_t* end = nullptr; // the tail's end
+        bool empty() const { return head == nullptr; }
+    };
+    EntryPages() = default;
+    EntryPages(const EntryPages&) = delete;
+    EntryPages& operator=(const EntryPages&) = delete;
+    ~EntryPages()
+    {
+        for (void* c : chunks_) munmap(c, kHugeChunkBytes);
+    }
+
+    void push(List& list, std::uint64_t key)
+    {
+        if (list.cursor == list.end) {
+            Page* p = take();
+            if (list.tail) list.tail->next = p;
+            else list.head = p;
+            list.tail = p;
+            list.cursor = p->entry;
+            list.end = p->entry + kEntries;
+        }
+        *list.cursor++ = key;
+    }
+    /// Calls \p f(entries, count) for each page of \p list in the order filled, giving the
+    /// pages back as it goes; the list is then empty.
+    template <typename F>
+    void drain(List& list, F&& f)
+    {
+        const List l = list;
+        list = {};
+        for (Page* p = l.head; p;) {
+            f(static_cast<const std::uint64_t*>(p->entry), p == l.tail ? std::size_t(l.cursor - p->entry) : kEntries);
+            Page* next = p->next;
+            p->next = free_;
+            free_ = p;
+            p = next;
+        }
+    }
+    template <typename F>
+    static void forEach(const List& list, F&& f)
+    {
+        for (const Page* p = list.head; p; p = p->next) {
+            const std::size_t count = p == list.tail ? std::size_t(list.cursor - p->entry) : kEntries;
+            for (std::size_t i = 0; i < count; ++i) f(p->entry[i]);
+        }
+    }
+
+private:
+    Page* take()
+    {
+        if (!free_) {
+            chunks_.push_back(mapHugeChunk());
+            Page* pages = static_cast<Page*>(chunks_.back());
+            for (std::size_t i = kHugeChunkBytes / sizeof(Page); i-- > 0;) {
+                pages[i].next = free_;
+                free_ = &pages[i];
+            }
+        }
+        Page* p = free_;
+        free_ = p->next;
+        p->next = nullptr;
+        return p;
+    }
+    std::vector<void*> chunks_;
+    Page* free_ = nullptr;
+};
+
 /// The front queue: the entries (FrontHeap keys) by bucket, a bucket being the time's IEEE
 /// bits >> kShift (2^(23 - kShift) buckets per octave, monotone in the key). The bucket being
 /// served is a sorted run; an entry pushed into it or an earlier bucket goes to a small
 /// FrontHeap beside it; the entries of the next kWindow buckets are appended, unordered, to
 /// their bucket; those beyond go to a far list that is redistributed when the window is used
-/// up. The run and the heap hold the smallest entries, so pop() returns the smallest key,
-/// exactly as one heap over all entries would, while most entries are only appended and
-/// sorted in small batches. When a bucket becomes the run, its stale entries (Probe::live
-/// false: the voxel is frozen or has a smaller time now) are dropped, their state fetched
-/// kAhead entries ahead; while the run is popped, Probe::prefetchCell fetches the block
-/// header and cell of the voxel 2 kAhead places ahead and Probe::prefetch the neighbourhood
-/// of the one kAhead places ahead (it reads the header).
+/// up (buckets and far list in EntryPages). The run and the heap hold the smallest entries,
+/// so pop() returns the smallest key, exactly as one heap over all entries would, while most
+/// entries are only appended and sorted in small batches. When a bucket becomes the run, its
+/// stale entries (Probe::live false: the voxel is frozen or has a smaller time now) are
+/// dropped, their state fetched kAhead entries ahead; while the run is popped,
+/// Probe::prefetchCell fetches the block header and cell of the voxel 2 kAhead places ahead
+/// and Probe::prefetch the neighbourhood of the one kAhead places ahead (it reads the header).
 template <typename Probe>
 class FrontQueue {
 public:
@@ -548,8 +636,8 @@ public:
         ++size_;
         const std::uint32_t b = bucketOf(key);
         if (b <= current_) heap_.push(key);
-        else if (b < limit_) window_[b & (kWindow - 1)].push_back(key);
-        else far_.push_back(key);
+        else if (b < limit_) pages_.push(window_[b & (kWindow - 1)], key);
+        else pages_.push(far_, key);
     }
 
     /// The smallest key into \p key; false when no live entry is left.
@@ -571,24 +659,20 @@ private:
     static std::uint32_t bucketOf(std::uint64_t key) { return std::uint32_t(key >> (32 + kShift)); }
 
     /// Moves the live entries of \p bucket into the run (false: none).
-    bool take(std::vector<std::uint64_t>& bucket)
+    bool take(EntryPages::List& bucket)
     {
-        const std::size_t n = bucket.size();
-        std::size_t kept = 0;
-        for (std::size_t i = 0; i < n && i < kAhead; ++i) probe_.prefetchState(bucket[i]);
-        for (std::size_t i = 0; i < n; ++i) {
-            if (i + kAhead < n) probe_.prefetchState(bucket[i + kAhead]);
-            const std::uint64_t k = bucket[i];
-            if (probe_.live(k)) bucket[kept++] = k;
-        }
-        size_ -= n - kept;
-        bucket.resize(kept);
-        std::sort(bucket.begin(), bucket.end());
-        run_.swap(bucket);
-        // The old run's storage is freed, not left to the bucket: a bucket gets no entries
-        // after its turn until the window moves on, and 4096 buckets each keeping the size of
-        // a run held 0.8 GB on a 44 M-voxel stack.
-        std::vector<std::uint64_t>().swap(bucket);
+        run_.clear();
+        std::size_t n = 0;
+        pages_.drain(bucket, [&](const std::uint64_t* entry, std::size_t count) {
+            for (std::size_t i = 0; i < count && i < kAhead; ++i) probe_.prefetchState(entry[i]);
+            for (std::size_t i = 0; i < count; ++i) {
+                if (i + kAhead < count) probe_.prefetchState(entry[i + kAhead]);
+                if (probe_.live(entry[i])) run_.push_back(entry[i]);
+            }
+            n += count;
+        });
+        size_ -= n - run_.size();
+        std::sort(run_.begin(), run_.end());
         next_ = 0;
         for (std::size_t i = 0; i < 2 * kAhead && i < run_.size(); ++i) probe_.prefetchCell(run_[i]);
         for (std::size_t i = 0; i < kAhead && i < run_.size(); ++i) probe_.prefetch(run_[i]);
@@ -598,6 +682,8 @@ private:
     /// Makes the next bucket with a live entry the run (false: none left).
     bool refill()
     {
+        run_.clear();
+        next_ = 0;
         for (;;) {
             while (current_ + 1 < limit_) {
                 if (size_ == 0) return false;
@@ -609,26 +695,27 @@ private:
             // The window is used up: start a new one at the far list's smallest bucket
             // (the queue is not empty, so the far list is not).
             std::uint32_t base = std::numeric_limits<std::uint32_t>::max();
-            for (const std::uint64_t k : far_) base = std::min(base, bucketOf(k));
+            EntryPages::forEach(far_, [&](std::uint64_t k) { base = std::min(base, bucketOf(k)); });
             current_ = base - 1; // base > the old limit > 0
             limit_ = std::uint32_t(std::min<std::uint64_t>(std::uint64_t(base) + kWindow, std::numeric_limits<std::uint32_t>::max()));
-            std::size_t kept = 0;
-            for (const std::uint64_t k : far_) {
-                const std::uint32_t b = bucketOf(k);
-                if (b < limit_) window_[b & (kWindow - 1)].push_back(k);
-                else far_[kept++] = k;
-            }
-            far_.resize(kept);
-            if (far_.capacity() > 4 * kept + 4096) far_.shrink_to_fit();
+            EntryPages::List later;
+            pages_.drain(far_, [&](const std::uint64_t* entry, std::size_t count) {
+                for (std::size_t i = 0; i < count; ++i) {
+                    const std::uint32_t b = bucketOf(entry[i]);
+                    pages_.push(b < limit_ ? window_[b & (kWindow - 1)] : later, entry[i]);
+                }
+            });
+            far_ = later;
         }
     }
 
+    EntryPages pages_;
     FrontHeap heap_;
     std::vector<std::uint64_t> run_;
     std::size_t next_ = 0;
-    std::vector<std::vector<std::uint64_t>> window_;
+    std::vector<EntryPages::List> window_;
     Probe probe_;
-    std::vector<std::uint64_t> far_;
+    EntryPages::List far_;
     // run_ and heap_: buckets <= current_; window_: buckets in (current_, limit_); far_: the rest
     std::uint32_t current_ = 0, limit_ = kWindow;
     std::size_t size_ = 0;
@@ -711,9 +798,7 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
             throw Error(subject, "class '" + classes[c].name + "': its intensity range " + rangeText(classes[c]) +
                                      " admits none of its seeds");
 
-    openvdb::FloatGrid::Ptr ownSpeed;
-    if (!speedIn) ownSpeed = fastMarchingSpeed(image, options.alpha);
-    const openvdb::FloatGrid& speed = speedIn ? *speedIn : *ownSpeed;
+    const SpeedParameters speedOf(image, options.alpha);
     if (speedIn && speedIn->tree().activeVoxelCount() < image.tree().activeVoxelCount())
         throw Error("(speed)", "the speed image does not cover the active voxels of the image");
 
@@ -733,7 +818,7 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
 
     std::vector<int> classLabels;
     for (const auto& c : classes) classLabels.push_back(c.label);
-    MarchDomain<GridT> domain(image, speed, *result.labels, *result.arrivalTime, classLabels);
+    MarchDomain<GridT> domain(image, speedIn, speedOf, *result.labels, *result.arrivalTime, classLabels);
     using Block = typename MarchDomain<GridT>::Block;
     const Vec3d h = voxelSizeNm(image);
 

@@ -44,6 +44,25 @@ struct LinearKey {
     }
 };
 
+/// The gradient of gradientAt from a voxel's value \p v and its neighbours: \p probe(axis,
+/// step, value) says whether the neighbour one \p step (-1 or +1) along \p axis is active
+/// and, if so, gives its value. One expression for both callers, so they agree to the bit.
+template <typename ValueT, typename ProbeT>
+openvdb::Vec3d gradientFromNeighbours(ValueT v, ProbeT&& probe, const openvdb::Vec3d& h, double hmin, double scale)
+{
+    openvdb::Vec3d g(0.0);
+    for (int a = 0; a < 3; ++a) {
+        ValueT vm{}, vp{};
+        const bool hm = probe(a, -1, vm), hp = probe(a, 1, vp);
+        double d = 0.0;
+        if (hm && hp) d = (double(vp) - double(vm)) / 2.0;
+        else if (hp) d = double(vp) - double(v);
+        else if (hm) d = double(v) - double(vm);
+        g[a] = d * scale * hmin / h[a];
+    }
+    return g;
+}
+
 /// Gradient at an active voxel of the image behind \p acc, per nm times \p hmin (so per
 /// voxel for isotropic voxels): central differences, one-sided next to an inactive voxel,
 /// 0 along an axis whose two neighbours are inactive. Values are multiplied by \p scale.
@@ -52,21 +71,12 @@ openvdb::Vec3d gradientAt(const AccessorT& acc, const openvdb::Coord& c, const o
                           double scale = 1.0)
 {
     using ValueT = typename AccessorT::ValueType;
-    const double v = double(acc.getValue(c));
-    openvdb::Vec3d g(0.0);
-    for (int a = 0; a < 3; ++a) {
-        openvdb::Coord m = c, p = c;
-        m[a] -= 1;
-        p[a] += 1;
-        ValueT vm, vp;
-        const bool hm = acc.probeValue(m, vm), hp = acc.probeValue(p, vp);
-        double d = 0.0;
-        if (hm && hp) d = (double(vp) - double(vm)) / 2.0;
-        else if (hp) d = double(vp) - v;
-        else if (hm) d = v - double(vm);
-        g[a] = d * scale * hmin / h[a];
-    }
-    return g;
+    auto probe = [&](int axis, int step, ValueT& value) {
+        openvdb::Coord n = c;
+        n[axis] += step;
+        return acc.probeValue(n, value);
+    };
+    return gradientFromNeighbours(acc.getValue(c), probe, h, hmin, scale);
 }
 
 inline const std::array<openvdb::Coord, 6>& faceNeighbours()
