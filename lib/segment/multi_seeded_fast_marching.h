@@ -109,14 +109,14 @@ extern template openvdb::FloatGrid::Ptr fastMarchingSpeed<openvdb::FloatGrid>(co
 /// voxels are all frozen goes straight into the output grids and its slot is reused, and
 /// once an eighth of the blocks' memory is free the live blocks are packed into fewer chunks
 /// and the rest unmapped. Without \p speed the speeds are computed into each block as it is
-/// allocated (no speed grid: with seeds all over a stack, every block is alive at the start,
-/// and that is the march's peak). Plus a record per leaf (neighbour indices, masks) and the
-/// front queue (8 bytes an entry: a small heap for the entries of the current time bucket,
-/// unordered buckets for later times); nothing of the size of the bounding box. Neighbours
-/// are found by offset arithmetic within a leaf and the leaf-neighbour table across leaf
-/// faces; an update reads no neighbour of the voxel it updates (its cell holds the neighbour
-/// times it needs), except where fronts of two classes meet. The march is sequential, hence
-/// deterministic.
+/// allocated (no speed grid beside the blocks, which with seeds all over a stack are nearly
+/// all alive for most of the march). Plus a record per leaf (neighbour indices, masks) and
+/// the front queue (8 bytes an entry: a small heap for the entries of the current time
+/// bucket, unordered buckets of 8 KB pages for later times); nothing of the size of the
+/// bounding box. Neighbours are found by offset arithmetic within a leaf and the
+/// leaf-neighbour table across leaf faces; an update reads no neighbour of the voxel it
+/// updates (its cell holds the neighbour times it needs), except where fronts of two classes
+/// meet. The march is sequential, hence deterministic.
 ///
 /// Errors (myomesh::Error): no seeds; "seed N at (x, y, z) nm is outside the volume";
 /// "seed N: unknown class 'foo' (classes: a, b, c)"; "class 'x': its intensity range [a, b]
