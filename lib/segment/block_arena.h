@@ -37,7 +37,7 @@ inline void* mapHugeChunk()
     return chunk;
 }
 
-/// Blocks of type BlockT (trivially copyable and destructible, at most 1/256 of 2 MB) carved
+/// Blocks of type BlockT (trivially copyable and destructible, at most 2 MB) carved
 /// from 2 MB chunks, mapped as needed and asked to be backed by huge pages where the system
 /// allows it (the march jumps between many blocks, and with 4 KB pages most of its time would
 /// go to TLB misses). Given-back blocks are reused first. Once an eighth of the arena is free
@@ -53,31 +53,24 @@ class BlockArena {
 public:
     static constexpr std::size_t kChunkBytes = kHugeChunkBytes;
     static constexpr std::size_t kPerChunk = kChunkBytes / sizeof(BlockT);
-    static_assert(kPerChunk > 0 && kPerChunk <= 256, "a block fits a chunk");
+    static_assert(kPerChunk > 0, "a block fits a chunk");
     BlockArena() = default;
     BlockArena(const BlockArena&) = delete;
     BlockArena& operator=(const BlockArena&) = delete;
     ~BlockArena()
     {
-        for (const Chunk& c : chunks_) munmap(c.base, kChunkBytes);
+        for (void* c : chunks_) munmap(c, kChunkBytes);
     }
     BlockT* make()
     {
         if (free_.empty()) addChunk();
         BlockT* b = free_.back();
         free_.pop_back();
-        Chunk& c = chunks_[chunkOf(b)];
-        c.live.set(slotOf(c, b));
         return b;
     }
     /// The bytes mapped: 2 MB a chunk.
     std::size_t mappedBytes() const { return chunks_.size() * kChunkBytes; }
-    void giveBack(BlockT* b)
-    {
-        Chunk& c = chunks_[chunkOf(b)];
-        c.live.reset(slotOf(c, b));
-        free_.push_back(b);
-    }
+    void giveBack(BlockT* b) { free_.push_back(b); }
     /// Whether compact() would pay: an eighth of the arena free, and at least 16 chunks of it.
     bool wantsCompaction() const
     {
@@ -93,56 +86,53 @@ public:
         // removes its own free slots from the pool: kPerChunk free slots a chunk, whatever it holds.
         const std::size_t emptied = free_.size() / kPerChunk;
         if (emptied == 0) return;
+        // Which slots are free, per chunk: the free list, read once here rather than kept up
+        // to date by every make() and giveBack().
+        std::unordered_map<std::uintptr_t, std::size_t> chunkAt; // chunk base -> chunks_ index
+        for (std::size_t k = 0; k < chunks_.size(); ++k) chunkAt.emplace(address(chunks_[k]), k);
+        std::vector<std::bitset<kPerChunk>> isFree(chunks_.size());
+        for (const BlockT* b : free_) {
+            const std::size_t k = chunkAt.at(address(b) & ~std::uintptr_t(kChunkBytes - 1));
+            isFree[k].set(std::size_t(b - block(k, 0)));
+        }
         std::vector<std::size_t> order(chunks_.size());
         for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
         std::stable_sort(order.begin(), order.end(),
-                         [&](std::size_t a, std::size_t b) { return chunks_[a].live.count() < chunks_[b].live.count(); });
+                         [&](std::size_t a, std::size_t b) { return isFree[a].count() > isFree[b].count(); });
         std::vector<bool> empty(chunks_.size(), false);
         for (std::size_t i = 0; i < emptied; ++i) empty[order[i]] = true;
         std::vector<BlockT*> slots; // the kept chunks' free slots, lowest first
         for (std::size_t k = 0; k < chunks_.size(); ++k)
             if (!empty[k])
                 for (std::size_t s = 0; s < kPerChunk; ++s)
-                    if (!chunks_[k].live.test(s)) slots.push_back(block(k, s));
+                    if (isFree[k].test(s)) slots.push_back(block(k, s));
         std::size_t next = 0;
         for (std::size_t k = 0; k < chunks_.size(); ++k) {
             if (!empty[k]) continue;
             for (std::size_t s = 0; s < kPerChunk; ++s)
-                if (chunks_[k].live.test(s)) {
+                if (!isFree[k].test(s)) {
                     BlockT* to = slots[next++];
                     std::memcpy(static_cast<void*>(to), block(k, s), sizeof(BlockT));
-                    Chunk& c = chunks_[chunkOf(to)];
-                    c.live.set(slotOf(c, to));
                     moved(to);
                 }
-            munmap(chunks_[k].base, kChunkBytes);
+            munmap(chunks_[k], kChunkBytes);
         }
-        std::vector<Chunk> kept;
+        std::vector<void*> kept;
         for (std::size_t k = 0; k < chunks_.size(); ++k)
             if (!empty[k]) kept.push_back(chunks_[k]);
         chunks_.swap(kept);
-        index_.clear();
-        for (std::size_t k = 0; k < chunks_.size(); ++k) index_.emplace(address(chunks_[k].base), k);
         free_.assign(slots.rbegin(), slots.rend() - std::ptrdiff_t(next)); // popped lowest first
     }
 
 private:
-    struct Chunk {
-        void* base;
-        std::bitset<256> live;
-    };
     static std::uintptr_t address(const void* p) { return reinterpret_cast<std::uintptr_t>(p); }
-    std::size_t chunkOf(const BlockT* b) const { return index_.at(address(b) & ~std::uintptr_t(kChunkBytes - 1)); }
-    static std::size_t slotOf(const Chunk& c, const BlockT* b) { return std::size_t(b - static_cast<const BlockT*>(c.base)); }
-    BlockT* block(std::size_t chunk, std::size_t slot) const { return static_cast<BlockT*>(chunks_[chunk].base) + slot; }
+    BlockT* block(std::size_t chunk, std::size_t slot) const { return static_cast<BlockT*>(chunks_[chunk]) + slot; }
     void addChunk()
     {
-        chunks_.push_back({mapHugeChunk(), {}});
-        index_.emplace(address(chunks_.back().base), chunks_.size() - 1);
-        for (std::size_t s = kPerChunk; s-- > 0;) free_.push_back(static_cast<BlockT*>(chunks_.back().base) + s);
+        chunks_.push_back(mapHugeChunk());
+        for (std::size_t s = kPerChunk; s-- > 0;) free_.push_back(block(chunks_.size() - 1, s));
     }
-    std::vector<Chunk> chunks_; // blocks are trivially destructible: unmapped with their chunk
-    std::unordered_map<std::uintptr_t, std::size_t> index_; // chunk base -> chunks_ index
+    std::vector<void*> chunks_; // blocks are trivially destructible: unmapped with their chunk
     std::vector<BlockT*> free_;
 };
 
