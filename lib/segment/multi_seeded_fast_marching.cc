@@ -19,6 +19,7 @@
 #include <new>
 #include <map>
 #include <memory>
+#include <optional>
 #include <set>
 #include <type_traits>
 #include <unordered_map>
@@ -171,8 +172,9 @@ public:
     static_assert(std::is_trivially_destructible<Block>::value, "blocks are freed with their chunk");
 
     /// Speeds from \p speed, or when it is null computed from the image with \p speedOf as
-    /// the blocks are allocated (no speed grid beside the blocks: 4 bytes a voxel less).
-    MarchDomain(const GridT& image, const openvdb::FloatGrid* speed, const SpeedParameters& speedOf,
+    /// the blocks are allocated (no speed grid beside the blocks: 4 bytes a voxel less); one
+    /// of the two is given.
+    MarchDomain(const GridT& image, const openvdb::FloatGrid* speed, const SpeedParameters* speedOf,
                 openvdb::Int32Grid& labels, openvdb::FloatGrid& times, const std::vector<int>& classLabels)
         : image_(image), speedOf_(speedOf), labels_(labels), times_(times), classLabels_(classLabels)
     {
@@ -399,7 +401,7 @@ private:
             value = q.value[m];
             return q.active.isOn(m);
         };
-        return speedOf_(r.value[n], probe);
+        return (*speedOf_)(r.value[n], probe);
     }
 
     void writeLeaf(const Block& b, openvdb::Int32Tree::LeafNodeType& labels, openvdb::FloatTree::LeafNodeType& times) const
@@ -420,7 +422,7 @@ private:
     }
 
     const GridT& image_;
-    const SpeedParameters& speedOf_;
+    const SpeedParameters* speedOf_; // null when the speed is given
     openvdb::Int32Grid& labels_;
     openvdb::FloatGrid& times_;
     const std::vector<int>& classLabels_;
@@ -798,7 +800,8 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
             throw Error(subject, "class '" + classes[c].name + "': its intensity range " + rangeText(classes[c]) +
                                      " admits none of its seeds");
 
-    const SpeedParameters speedOf(image, options.alpha);
+    std::optional<SpeedParameters> speedOf; // what computing the speed needs, when it is not given
+    if (!speedIn) speedOf.emplace(image, options.alpha);
     if (speedIn && speedIn->tree().activeVoxelCount() < image.tree().activeVoxelCount())
         throw Error("(speed)", "the speed image does not cover the active voxels of the image");
 
@@ -818,7 +821,7 @@ SegmentationResult multiSeededFastMarching(const GridT& image, const std::vector
 
     std::vector<int> classLabels;
     for (const auto& c : classes) classLabels.push_back(c.label);
-    MarchDomain<GridT> domain(image, speedIn, speedOf, *result.labels, *result.arrivalTime, classLabels);
+    MarchDomain<GridT> domain(image, speedIn, speedOf ? &*speedOf : nullptr, *result.labels, *result.arrivalTime, classLabels);
     using Block = typename MarchDomain<GridT>::Block;
     const Vec3d h = voxelSizeNm(image);
 
