@@ -5,7 +5,8 @@
 // two improves a window around each cut, whose middle round one left frozen, with
 // everything beyond the window's own margin frozen. The margin is wider than any edge the
 // passes make, so what a piece changes lies inside it, and its guard sees every triangle
-// its moves could reach. The pieces run one after another on the current surface.
+// its moves could reach. The pieces run in three batches (the even slabs, the odd slabs,
+// the windows), those of a batch side by side on the surface the batches before left.
 #include "mesh/improve_mesh_piece.h"
 
 #include "core/error.h"
@@ -15,12 +16,16 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 #include <tbb/parallel_reduce.h>
+#include <tbb/partitioner.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <mutex>
 #include <string>
 #include <utility>
 #include <vector>
@@ -187,14 +192,24 @@ ImproveReport improveMeshInSlabs(TriangleMesh& mesh, const ImproveOptions& optio
     }
     const bool withMarkers = !s.mesh.markers.empty();
 
-    // Improves the surface's triangles with a vertex in [low, high], those in (freeLow,
-    // freeHigh) free; round one counts the input's intersecting pairs owned by [ownLow, ownHigh).
-    auto improvePiece = [&](double low, double high, double freeLow, double freeHigh, bool own, double ownLow,
-                            double ownHigh) {
-        std::vector<Vec3>& vertices = s.mesh.vertices;
-        std::vector<Triangle>& triangles = s.mesh.triangles;
-        auto x = [&](int v) { return vertices[std::size_t(v)][axis]; };
-        auto inWindow = [&](int v) { return x(v) >= low && x(v) <= high; };
+    // A piece improves the surface's triangles with a vertex in [low, high], those in
+    // (freeLow, freeHigh) free; round one counts the input's intersecting pairs owned by
+    // [ownLow, ownHigh).
+    struct PieceBounds {
+        double low, high, freeLow, freeHigh;
+        bool own;
+        double ownLow, ownHigh;
+    };
+    struct PieceRun {
+        std::vector<std::size_t> taken; ///< its triangles in the surface
+        ImproveMeshPiece piece;
+        std::vector<int> globalOf; ///< per piece input vertex, its index in the surface
+        ImproveReport report;
+    };
+    auto x = [&](int v) { return s.mesh.vertices[std::size_t(v)][axis]; };
+    auto takeTriangles = [&](const PieceBounds& b) {
+        auto inWindow = [&](int v) { return x(v) >= b.low && x(v) <= b.high; };
+        const std::vector<Triangle>& triangles = s.mesh.triangles;
         std::vector<char> take(triangles.size(), 0);
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, triangles.size()), [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t i = r.begin(); i < r.end(); ++i) {
@@ -205,16 +220,26 @@ ImproveReport improveMeshInSlabs(TriangleMesh& mesh, const ImproveOptions& optio
         std::vector<std::size_t> taken;
         for (std::size_t i = 0; i < take.size(); ++i)
             if (take[i]) taken.push_back(i);
-        if (taken.empty()) return;
-        ImproveMeshPiece piece;
-        std::vector<int> globalOf;
-        piece.mesh = submesh(s.mesh, take, &globalOf);
+        return taken;
+    };
+    // Reads the surface only, so the pieces of a batch run side by side.
+    auto improvePiece = [&](const PieceBounds& b, PieceRun& run) {
+        std::vector<char> take(s.mesh.triangles.size(), 0);
+        for (std::size_t i : run.taken) take[i] = 1;
+        run.piece.mesh = submesh(s.mesh, take, &run.globalOf);
         std::vector<char>().swap(take);
-        for (const Vec3& p : piece.mesh.vertices) piece.frozen.push_back(!(p[axis] > freeLow && p[axis] < freeHigh));
-        report.largestPieceTriangles = std::max(report.largestPieceTriangles, taken.size());
-        piece.volumeSlack = 0.1 * options.volumeTolerance * std::fabs(report.volumeBefore) * double(taken.size()) /
+        for (const Vec3& p : run.piece.mesh.vertices) run.piece.frozen.push_back(!(p[axis] > b.freeLow && p[axis] < b.freeHigh));
+        run.piece.volumeSlack = 0.1 * options.volumeTolerance * std::fabs(report.volumeBefore) * double(run.taken.size()) /
             double(inputTriangles);
-        const ImproveReport r = improveMeshPiece(piece, pieceOptions);
+        run.report = improveMeshPiece(run.piece, pieceOptions);
+    };
+    // The result in place of the piece: frozen vertices by their index, the others new.
+    auto splice = [&](const PieceBounds& b, PieceRun& run) {
+        const ImproveReport& r = run.report;
+        ImproveMeshPiece& piece = run.piece;
+        std::vector<Vec3>& vertices = s.mesh.vertices;
+        std::vector<Triangle>& triangles = s.mesh.triangles;
+        report.largestPieceTriangles = std::max(report.largestPieceTriangles, run.taken.size());
         report.iterations = std::max(report.iterations, r.iterations);
         report.flips += r.flips;
         report.collapses += r.collapses;
@@ -226,21 +251,19 @@ ImproveReport improveMeshInSlabs(TriangleMesh& mesh, const ImproveOptions& optio
         report.verticesReverted += r.verticesReverted;
         report.intersectionRollbacks += r.intersectionRollbacks;
         report.checkedEachIteration = report.checkedEachIteration || r.checkedEachIteration;
-        if (own)
+        if (b.own)
             for (const auto& [i, j] : piece.inputIntersections) {
                 double owner = kInf;
-                for (std::size_t t : {taken[std::size_t(i)], taken[std::size_t(j)]})
+                for (std::size_t t : {run.taken[std::size_t(i)], run.taken[std::size_t(j)]})
                     for (int v : triangles[t]) owner = std::min(owner, x(v));
-                report.selfIntersectionsBefore += owner >= ownLow && owner < ownHigh;
+                report.selfIntersectionsBefore += owner >= b.ownLow && owner < b.ownHigh;
             }
-
-        // The result in place of the piece: frozen vertices by their index, the others new.
         std::vector<int> target(piece.mesh.vertices.size());
         std::size_t frozenKept = 0;
         for (std::size_t l = 0; l < target.size(); ++l) {
             const int o = piece.origin[l];
             if (o >= 0 && piece.frozen[std::size_t(o)]) {
-                target[l] = globalOf[std::size_t(o)];
+                target[l] = run.globalOf[std::size_t(o)];
                 if (!(vertices[std::size_t(target[l])] == piece.mesh.vertices[l]))
                     throw Error(options.subject, "internal: a frozen vertex of a slab moved");
                 ++frozenKept;
@@ -251,7 +274,7 @@ ImproveReport improveMeshInSlabs(TriangleMesh& mesh, const ImproveOptions& optio
         }
         if (frozenKept != std::size_t(std::count(piece.frozen.begin(), piece.frozen.end(), 1)))
             throw Error(options.subject, "internal: a frozen vertex of a slab was removed");
-        for (std::size_t i : taken) s.alive[i] = 0;
+        for (std::size_t i : run.taken) s.alive[i] = 0;
         for (std::size_t i = 0; i < piece.mesh.triangles.size(); ++i) {
             const Triangle& t = piece.mesh.triangles[i];
             triangles.push_back({target[std::size_t(t[0])], target[std::size_t(t[1])], target[std::size_t(t[2])]});
@@ -262,17 +285,47 @@ ImproveReport improveMeshInSlabs(TriangleMesh& mesh, const ImproveOptions& optio
             throw Error(options.subject, "too many vertices for improve in slabs");
     };
 
+    // Three batches: the even slabs, the odd slabs, the windows. The pieces of a batch share
+    // no triangle (their cuts are at least 8 margins apart), so each sees the surface as the
+    // batches before left it, and they run side by side: a piece's serial passes leave a core
+    // idle. Each is isolated, so a thread waiting inside one never starts another (at most
+    // one piece a thread in memory). Spliced in order, the result does not depend on the
+    // thread count.
     const std::size_t k = cuts.size();
+    std::vector<std::vector<PieceBounds>> batches(3);
+    for (std::size_t j = 0; j <= k; ++j) {
+        const double below = j == 0 ? -kInf : cuts[j - 1], above = j == k ? kInf : cuts[j];
+        batches[j % 2].push_back({below - margin, above + margin, below + margin, above - margin, true, below, above});
+    }
+    for (double c : cuts) batches[2].push_back({c - 3 * margin, c + 3 * margin, c - 2 * margin, c + 2 * margin, false, 0, 0});
     {
         Progress progress("improve: " + std::to_string(k + 1) + " slabs and " + std::to_string(k) + " windows", 2 * k + 1);
-        for (std::size_t j = 0; j <= k; ++j) {
-            const double below = j == 0 ? -kInf : cuts[j - 1], above = j == k ? kInf : cuts[j];
-            improvePiece(below - margin, above + margin, below + margin, above - margin, true, below, above);
-            progress.advance();
-        }
-        for (double c : cuts) {
-            improvePiece(c - 3 * margin, c + 3 * margin, c - 2 * margin, c + 2 * margin, false, 0, 0);
-            progress.advance();
+        std::mutex progressMutex;
+        for (const std::vector<PieceBounds>& batch : batches) {
+            std::vector<PieceRun> runs(batch.size());
+            std::vector<char> claimed(s.mesh.triangles.size(), 0);
+            for (std::size_t i = 0; i < batch.size(); ++i) {
+                runs[i].taken = takeTriangles(batch[i]);
+                for (std::size_t t : runs[i].taken) {
+                    if (claimed[t]) throw Error(options.subject, "internal: two pieces of a batch share a triangle");
+                    claimed[t] = 1;
+                }
+            }
+            std::vector<char>().swap(claimed);
+            tbb::parallel_for(
+                tbb::blocked_range<std::size_t>(0, batch.size(), 1),
+                [&](const tbb::blocked_range<std::size_t>& r) {
+                    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+                        if (!runs[i].taken.empty()) tbb::this_task_arena::isolate([&] { improvePiece(batch[i], runs[i]); });
+                        const std::lock_guard<std::mutex> lock(progressMutex);
+                        progress.advance();
+                    }
+                },
+                tbb::simple_partitioner());
+            for (std::size_t i = 0; i < batch.size(); ++i) {
+                if (!runs[i].taken.empty()) splice(batch[i], runs[i]);
+                runs[i] = PieceRun(); // freed as it is spliced
+            }
         }
     }
 
@@ -290,8 +343,9 @@ ImproveReport improveMeshInSlabs(TriangleMesh& mesh, const ImproveOptions& optio
     }
     report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (options.measureDeparture) {
-        report.inputToResult = surfaceDepartureInSlabs(input, result, axis, cuts, margin);
-        report.resultToInput = surfaceDepartureInSlabs(result, input, axis, cuts, margin);
+        // Side by side: each direction's slab loop has serial parts (the parts' submeshes).
+        tbb::parallel_invoke([&] { report.inputToResult = surfaceDepartureInSlabs(input, result, axis, cuts, margin); },
+                             [&] { report.resultToInput = surfaceDepartureInSlabs(result, input, axis, cuts, margin); });
     }
     mesh = std::move(result);
     return report;

@@ -99,11 +99,18 @@ SurfaceDeparture surfaceDepartureInSlabs(const TriangleMesh& from, const Triangl
     auto x = [&](const Vec3& p) { return p[axis]; };
     std::vector<double> distance(from.vertices.size());
     std::vector<std::size_t> farther; // found beyond their slab's reach
+    // Each vertex's slab, then the slabs' vertices in order: one pass, not one a slab.
+    std::vector<int> slabOf(from.vertices.size());
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, slabOf.size()), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t i = r.begin(); i < r.end(); ++i)
+            slabOf[i] = int(std::upper_bound(cuts.begin(), cuts.end(), x(from.vertices[i])) - cuts.begin());
+    });
+    std::vector<std::vector<std::size_t>> verticesOf(cuts.size() + 1);
+    for (std::size_t i = 0; i < slabOf.size(); ++i) verticesOf[std::size_t(slabOf[i])].push_back(i);
+    std::vector<int>().swap(slabOf);
     for (std::size_t k = 0; k <= cuts.size(); ++k) {
         const double lo = k == 0 ? -inf : cuts[k - 1], hi = k == cuts.size() ? inf : cuts[k];
-        std::vector<std::size_t> which;
-        for (std::size_t i = 0; i < from.vertices.size(); ++i)
-            if (x(from.vertices[i]) >= lo && x(from.vertices[i]) < hi) which.push_back(i);
+        std::vector<std::size_t> which = std::move(verticesOf[k]);
         if (which.empty()) continue;
         const TriangleMesh part = submesh(to, trianglesAcross(to, axis, lo - reach, hi + reach));
         if (part.triangles.empty()) {

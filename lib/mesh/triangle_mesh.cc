@@ -2,6 +2,9 @@
 
 #include "core/error.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 
 namespace myomesh {
@@ -33,12 +36,14 @@ void appendMesh(TriangleMesh& mesh, const TriangleMesh& other)
 std::vector<char> trianglesAcross(const TriangleMesh& mesh, int axis, double lo, double hi)
 {
     std::vector<char> across(mesh.triangles.size());
-    for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
-        const Triangle& t = mesh.triangles[i];
-        const double a = mesh.vertices[std::size_t(t[0])][axis], b = mesh.vertices[std::size_t(t[1])][axis],
-                     c = mesh.vertices[std::size_t(t[2])][axis];
-        across[i] = std::max({a, b, c}) >= lo && std::min({a, b, c}) <= hi;
-    }
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.triangles.size()), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t i = r.begin(); i < r.end(); ++i) {
+            const Triangle& t = mesh.triangles[i];
+            const double a = mesh.vertices[std::size_t(t[0])][axis], b = mesh.vertices[std::size_t(t[1])][axis],
+                         c = mesh.vertices[std::size_t(t[2])][axis];
+            across[i] = std::max({a, b, c}) >= lo && std::min({a, b, c}) <= hi;
+        }
+    });
     return across;
 }
 
