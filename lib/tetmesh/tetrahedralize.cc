@@ -4,6 +4,7 @@
 #include "mesh/mesh_quality.h"
 #include "mesh/shape_meshes.h"
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_invoke.h>
 #include <tbb/parallel_sort.h>
@@ -291,11 +292,6 @@ SliverSmoothing improveSmallDihedrals(TetMesh& mesh, double targetDeg)
     };
     addStars(bad);
     std::unordered_map<int, bool> canMove;
-    auto isMovable = [&](int v) {
-        auto it = canMove.find(v);
-        if (it == canMove.end()) it = canMove.emplace(v, movable(mesh, stars[v], v)).first;
-        return it->second;
-    };
     // Search directions: a cube's 6 face and 8 corner directions, normalized.
     std::vector<Vec3> directions;
     for (int x = -1; x <= 1; ++x)
@@ -307,43 +303,84 @@ SliverSmoothing improveSmallDihedrals(TetMesh& mesh, double targetDeg)
         const Tetrahedron& q = mesh.tetrahedra[t];
         return minDihedralDeg(mesh.points[q[0]], mesh.points[q[1]], mesh.points[q[2]], mesh.points[q[3]]) < targetDeg;
     };
-    for (int round = 0; round < 3 && !bad.empty(); ++round) {
-        std::set<int> done; // each vertex once a round
-        for (int t : bad) {
-            if (!badNow(t)) continue;
-            for (int v : mesh.tetrahedra[t]) {
-                if (!badNow(t)) break;
-                if (!isMovable(v) || !done.insert(v).second) continue;
-                const std::vector<int>& star = stars[v];
-                Vec3 p = mesh.points[v];
-                StarLimits limits = starLimits(mesh, star);
-                limits.maxDihedralDeg = std::max(limits.maxDihedralDeg, meshMaxDeg);
-                double best = starQuality(mesh, star, v, p, limits);
-                double shortest = std::numeric_limits<double>::infinity();
-                for (int u : star)
-                    for (int w : mesh.tetrahedra[u])
-                        if (w != v) shortest = std::min(shortest, (mesh.points[w] - p).norm());
-                // Pattern search: the best of the 14 steps, halving the step when none helps
-                // (a bounded effort per vertex: many slivers are asked for at large targets).
-                double step = 0.25 * shortest;
-                for (int evaluations = 0; step > shortest / 64 && evaluations < 210;) {
-                    Vec3 bestP = p;
-                    double bestQ = best;
-                    for (const Vec3& d : directions) {
-                        const Vec3 candidate = p + d * step;
-                        const double q = starQuality(mesh, star, v, candidate, limits);
-                        ++evaluations;
-                        if (q > bestQ) { bestQ = q; bestP = candidate; }
-                    }
-                    if (bestQ > best) { best = bestQ; p = bestP; }
-                    else step *= 0.5;
-                }
-                if (p != mesh.points[v]) {
-                    mesh.points[v] = p;
-                    ++result.moved;
-                }
+    // Moves v to where its star's smallest dihedral angle is largest; true when it moved.
+    // Reads the points of v's star only and writes v's.
+    auto moveVertex = [&](int v) {
+        const std::vector<int>& star = stars.find(v)->second;
+        Vec3 p = mesh.points[v];
+        StarLimits limits = starLimits(mesh, star);
+        limits.maxDihedralDeg = std::max(limits.maxDihedralDeg, meshMaxDeg);
+        double best = starQuality(mesh, star, v, p, limits);
+        double shortest = std::numeric_limits<double>::infinity();
+        for (int u : star)
+            for (int w : mesh.tetrahedra[u])
+                if (w != v) shortest = std::min(shortest, (mesh.points[w] - p).norm());
+        // Pattern search: the best of the 14 steps, halving the step when none helps
+        // (a bounded effort per vertex: many slivers are asked for at large targets).
+        double step = 0.25 * shortest;
+        for (int evaluations = 0; step > shortest / 64 && evaluations < 210;) {
+            Vec3 bestP = p;
+            double bestQ = best;
+            for (const Vec3& d : directions) {
+                const Vec3 candidate = p + d * step;
+                const double q = starQuality(mesh, star, v, candidate, limits);
+                ++evaluations;
+                if (q > bestQ) { bestQ = q; bestP = candidate; }
             }
+            if (bestQ > best) { best = bestQ; p = bestP; }
+            else step *= 0.5;
         }
+        if (p == mesh.points[v]) return false;
+        mesh.points[v] = p;
+        return true;
+    };
+    std::vector<char> locked(mesh.points.size(), 0), done(mesh.points.size(), 0);
+    for (int round = 0; round < 3 && !bad.empty(); ++round) {
+        // The (tetrahedron, vertex) pairs in order, as a sequential sweep would meet them: a
+        // vertex moves once a round, for the first of its tetrahedra still bad by then.
+        struct Candidate {
+            int tet, vertex;
+        };
+        std::vector<Candidate> pending;
+        for (int t : bad)
+            for (int v : mesh.tetrahedra[t]) {
+                auto it = canMove.find(v);
+                if (it == canMove.end()) it = canMove.emplace(v, movable(mesh, stars[v], v)).first;
+                if (it->second) pending.push_back({t, v});
+            }
+        // In waves: each takes, in order, the pairs whose vertex shares no tetrahedron with
+        // one taken before it in the wave (the rest wait for the next), so its moves read
+        // and write disjoint points and run in parallel; the waves depend on the order only.
+        std::vector<Candidate> wave, rest;
+        std::vector<int> lockedNow;
+        while (!pending.empty()) {
+            wave.clear(), rest.clear();
+            for (const Candidate& c : pending) {
+                if (done[c.vertex]) continue;
+                if (locked[c.vertex]) {
+                    rest.push_back(c);
+                    continue;
+                }
+                wave.push_back(c);
+                for (int u : stars.find(c.vertex)->second)
+                    for (int w : mesh.tetrahedra[u])
+                        if (!locked[w]) locked[w] = 1, lockedNow.push_back(w);
+            }
+            for (int w : lockedNow) locked[w] = 0;
+            lockedNow.clear();
+            std::vector<char> movedIn(wave.size(), 0);
+            tbb::parallel_for(tbb::blocked_range<std::size_t>(0, wave.size(), 16), [&](const tbb::blocked_range<std::size_t>& r) {
+                for (std::size_t i = r.begin(); i < r.end(); ++i) {
+                    if (!badNow(wave[i].tet)) continue; // another vertex's move mended it
+                    done[wave[i].vertex] = 1;
+                    movedIn[i] = moveVertex(wave[i].vertex);
+                }
+            });
+            for (char m : movedIn) result.moved += m;
+            pending.swap(rest);
+        }
+        for (int t : bad)
+            for (int v : mesh.tetrahedra[t]) done[v] = 0;
         // Tetrahedra of moved stars may now be below the target (never below their star's old minimum).
         std::vector<int> next;
         std::set<int> seen;
