@@ -155,6 +155,24 @@ TEST(TetmeshSlabs, SameMeshOneOrTwoAtATime)
     EXPECT_EQ(a.faceMarkers, b.faceMarkers);
 }
 
+TEST(TetmeshSlabs, AFailedSlabIsAClearError)
+{
+    // Every TetGen child crashes: the even slabs fail, the odd ones (which need their cut
+    // faces) are never started, and the first failure comes back naming the output.
+    TetrahedralizeOptions o = ringAndVesicle();
+    o.subject = "ring.vtu";
+    o.childFault = ChildFault::Crash;
+    SlabOptions four;
+    four.slabs = 4;
+    try {
+        tetrahedralizeInSlabs(o, four);
+        FAIL() << "a crashed slab must be an error";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("ring.vtu"), std::string::npos) << e.what();
+        EXPECT_NE(e.problem().find("TetGen crashed (signal 11"), std::string::npos) << e.problem();
+    }
+}
+
 TEST(TetmeshSlabs, AutomaticCountIsOneRunForSmallSurfaces)
 {
     // Small: the whole run, the same mesh as tetrahedralizeSurfaces.

@@ -5,13 +5,14 @@
 
 #include <algorithm>
 #include <array>
-#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdint>
 #include <cstring>
 #include <exception>
 #include <limits>
+#include <mutex>
 #include <numeric>
 #include <string>
 #include <thread>
@@ -332,23 +333,64 @@ CoordinateKey coordinateKey(const Vec3& p)
     return k;
 }
 
-/// Runs \p job(i) for i in [0, n), \p concurrent at a time; rethrows the first failure (by i).
+/// Runs \p job(s) for every slab s, \p concurrent at a time: the even slabs in order, and
+/// each odd slab once the even slabs beside it, whose cut faces it meshes against, are done
+/// (so no round of slabs waits for its slowest). Rethrows the first failure by slab; a slab
+/// beside a failed one is not run.
 template <typename Job>
-void runConcurrently(std::size_t n, int concurrent, const Job& job)
+void runSlabsWhenReady(int slabCount, int concurrent, const Job& job)
 {
-    std::vector<std::exception_ptr> errors(n);
-    std::atomic<std::size_t> nextJob{0};
-    auto worker = [&] {
-        for (std::size_t i; (i = nextJob++) < n;) {
-            try {
-                job(i);
-            } catch (...) {
-                errors[i] = std::current_exception();
+    enum class State { Waiting, Running, Done, Failed };
+    std::vector<State> state(static_cast<std::size_t>(slabCount), State::Waiting);
+    std::vector<std::exception_ptr> errors(static_cast<std::size_t>(slabCount));
+    std::vector<int> order;
+    for (int s = 0; s < slabCount; s += 2) order.push_back(s);
+    for (int s = 1; s < slabCount; s += 2) order.push_back(s);
+    std::mutex mutex;
+    std::condition_variable changed;
+    auto neighbours = [&](int s, State wanted, bool all) {
+        bool any = false, every = true;
+        for (int e : {s - 1, s + 1})
+            if (e >= 0 && e < slabCount) {
+                const bool is = state[std::size_t(e)] == wanted;
+                any = any || is, every = every && is;
             }
+        return all ? every : any;
+    };
+    auto worker = [&] {
+        std::unique_lock<std::mutex> lock(mutex);
+        for (;;) {
+            int pick = -1;
+            bool running = false;
+            for (int s : order) {
+                State& st = state[std::size_t(s)];
+                running = running || st == State::Running;
+                if (st != State::Waiting || pick >= 0) continue;
+                if (s % 2 == 1 && neighbours(s, State::Failed, false)) st = State::Failed;
+                else if (s % 2 == 0 || neighbours(s, State::Done, true)) pick = s;
+            }
+            if (pick < 0) {
+                if (!running && std::none_of(state.begin(), state.end(), [](State st) { return st == State::Waiting; })) break;
+                changed.wait(lock);
+                continue;
+            }
+            state[std::size_t(pick)] = State::Running;
+            lock.unlock();
+            State outcome = State::Done;
+            try {
+                job(pick);
+            } catch (...) {
+                errors[std::size_t(pick)] = std::current_exception();
+                outcome = State::Failed;
+            }
+            lock.lock();
+            state[std::size_t(pick)] = outcome;
+            changed.notify_all();
         }
+        changed.notify_all();
     };
     std::vector<std::thread> threads;
-    for (int t = 1; t < std::max(1, concurrent) && static_cast<std::size_t>(t) < n; ++t) threads.emplace_back(worker);
+    for (int t = 1; t < std::max(1, concurrent) && t < slabCount; ++t) threads.emplace_back(worker);
     worker();
     for (std::thread& t : threads) t.join();
     for (const std::exception_ptr& e : errors)
@@ -507,8 +549,8 @@ TetMesh tetrahedralizeInSlabs(const TetrahedralizeOptions& options, const SlabOp
     std::vector<CutFace> faces(planes);
     for (int j = 0; j < planes; ++j) faces[j] = makeCutFace(split, trianglesOf[j], j, axis, cuts[j], boundSurface);
 
-    // A slab's PLC: its triangles and, in the first round (even slabs), its cut faces as
-    // polygons with the placed points; in the second, the triangles the first left there.
+    // A slab's PLC: its triangles and, for an even slab, its cut faces as polygons with the
+    // placed points; for an odd one, the triangles its even neighbours left there.
     std::vector<TetMesh> meshes(slabCount);
     std::vector<double> seconds(slabCount, 0.0);
     auto slabPlc = [&](int slab) {
@@ -606,12 +648,7 @@ TetMesh tetrahedralizeInSlabs(const TetrahedralizeOptions& options, const SlabOp
                                  [&] { if (checkCrossings) checkTetgenPlcCrossings(plc, options); });
         seconds[slab] = ran.seconds;
     };
-    for (int round = 0; round < 2; ++round) {
-        std::vector<int> these;
-        for (int s = round; s < slabCount; s += 2) these.push_back(s);
-        runConcurrently(these.size(), slabs.concurrent,
-                        [&](std::size_t i) { meshSlab(these[i], round == 0 && i == 0 && !checkBefore); });
-    }
+    runSlabsWhenReady(slabCount, slabs.concurrent, [&](int slab) { meshSlab(slab, slab == 0 && !checkBefore); });
 
     // Both sides of a cut must have the same faces there (TetGen kept them, -Y).
     for (int j = 0; j < planes; ++j) {
