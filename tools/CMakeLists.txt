@@ -26,5 +26,8 @@ target_link_libraries(bench_segment PRIVATE myomesh_segment myomesh_preprocess m
 add_executable(bench_improve bench/bench_improve.cc)
 target_link_libraries(bench_improve PRIVATE myomesh_improve myomesh_mesh)
 
+add_executable(bench_departure bench/bench_departure.cc bench/bench_common.cc)
+target_link_libraries(bench_departure PRIVATE myomesh_mesh)
+
 add_executable(bench_mesh bench/bench_mesh.cc bench/bench_common.cc)
 target_link_libraries(bench_mesh PRIVATE myomesh_improve myomesh_surface myomesh_mesh myomesh_model myomesh_phantom myomesh_io)
