@@ -24,19 +24,32 @@ std::vector<int> triangleComponents(const TriangleMesh& mesh, int* count)
     const std::size_t n = mesh.triangles.size();
     std::vector<int> parent(n);
     std::iota(parent.begin(), parent.end(), 0);
-    // Sort the (edge, triangle) list so triangles on one edge are adjacent.
-    std::vector<std::pair<std::uint64_t, int>> edges;
-    edges.reserve(3 * n);
+    // Each vertex's triangles (compressed rows; 4 bytes a corner, where sorting the edges
+    // took 16): triangle t shares its edge (a, b) with the triangles of a's that contain b.
+    int top = -1;
+    for (const Triangle& t : mesh.triangles)
+        for (int v : t) top = std::max(top, v);
+    std::vector<std::size_t> start(std::size_t(top) + 2, 0);
+    for (const Triangle& t : mesh.triangles)
+        for (int v : t) ++start[std::size_t(v) + 1];
+    std::partial_sum(start.begin(), start.end(), start.begin());
+    std::vector<int> incident(start.back());
+    {
+        std::vector<std::size_t> fill(start.begin(), start.end() - 1);
+        for (std::size_t t = 0; t < n; ++t)
+            for (int v : mesh.triangles[t]) incident[fill[std::size_t(v)]++] = int(t);
+    }
     for (std::size_t t = 0; t < n; ++t)
         for (int k = 0; k < 3; ++k) {
-            const std::uint64_t a = std::uint32_t(mesh.triangles[t][k]), b = std::uint32_t(mesh.triangles[t][(k + 1) % 3]);
-            edges.push_back({std::min(a, b) << 32 | std::max(a, b), int(t)});
-        }
-    tbb::parallel_sort(edges.begin(), edges.end()); // pairs are distinct or equal: any sort gives one order
-    for (std::size_t k = 1; k < edges.size(); ++k)
-        if (edges[k].first == edges[k - 1].first) {
-            const int a = findRoot(parent, edges[k].second), b = findRoot(parent, edges[k - 1].second);
-            if (a != b) parent[std::max(a, b)] = std::min(a, b);
+            const int a = mesh.triangles[t][k], b = mesh.triangles[t][(k + 1) % 3];
+            for (std::size_t i = start[std::size_t(a)]; i < start[std::size_t(a) + 1]; ++i) {
+                const int u = incident[i];
+                if (u <= int(t)) continue; // each pair once, from its lower triangle
+                const Triangle& o = mesh.triangles[std::size_t(u)];
+                if (o[0] != b && o[1] != b && o[2] != b) continue;
+                const int x = findRoot(parent, int(t)), y = findRoot(parent, u);
+                if (x != y) parent[std::max(x, y)] = std::min(x, y);
+            }
         }
     std::vector<int> component(n, -1), id(n, -1);
     int next = 0;
@@ -135,6 +148,7 @@ void removeUnusedVertices(TriangleMesh& mesh)
         for (int i : t) remap[i] = 0;
     int next = 0;
     std::vector<Vec3> vertices;
+    vertices.reserve(std::size_t(std::count(remap.begin(), remap.end(), 0)));
     for (std::size_t v = 0; v < remap.size(); ++v)
         if (remap[v] == 0) {
             remap[v] = next++;
