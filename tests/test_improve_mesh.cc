@@ -691,11 +691,27 @@ TEST(ImproveMesh, NearbySheetsDoNotIntersect)
     const ImproveReport bad = improveMesh(unguarded, off);
     EXPECT_GT(bad.selfIntersections, 0u);
 
+    // By default the unchecked run's intersections are repaired where they are, at the end.
+    TriangleMesh atTheEnd = input;
+    const ImproveReport endReport = improveMesh(atTheEnd, options);
+    EXPECT_TRUE(endReport.repairedAtTheEnd);
+    EXPECT_FALSE(endReport.checkedEachIteration);
+    EXPECT_EQ(endReport.selfIntersections, 0u);
+    EXPECT_EQ(findSelfIntersections(atTheEnd).size(), 0u);
+    EXPECT_GT(endReport.intersectionRepairs, 0u);
+    EXPECT_GT(endReport.verticesReverted, 0u);
+    EXPECT_TRUE(endReport.targetMet);
+    EXPECT_GE(endReport.minAngleAfter, 20.0);
+    EXPECT_NEAR(enclosedVolume(atTheEnd), enclosedVolume(input), 0.005 * enclosedVolume(input));
+
+    // Or the iterations are redone, each one checked.
+    options.repairAtTheEnd = false;
     TriangleMesh mesh = input;
     const ImproveReport report = improveMesh(mesh, options);
     EXPECT_EQ(report.selfIntersectionsBefore, 0u);
     EXPECT_EQ(report.selfIntersections, 0u);
     EXPECT_EQ(findSelfIntersections(mesh).size(), 0u);
+    EXPECT_FALSE(report.repairedAtTheEnd);
     EXPECT_TRUE(report.checkedEachIteration); // the unchecked run ended with intersections
     EXPECT_GT(report.intersectionRepairs + report.intersectionRollbacks, 0u);
     EXPECT_GT(report.verticesReverted + report.intersectionRollbacks, 0u);

@@ -1164,17 +1164,24 @@ ImproveReport Improver::run()
         // when the iterations are redone).
         if (o_.refine) good_ = mesh_;
         // Optimistic first: checking after every iteration costs a quarter of the run, and
-        // on most surfaces no iteration adds an intersection. Only when the end result has
-        // more than the input are the iterations redone from the start, each one checked
-        // and repaired (the result is then exactly that of always checking).
+        // on most surfaces no iteration adds an intersection. When the end result has more
+        // than the input, the guard's repair is tried on it; only when that fails are the
+        // iterations redone from the start, each one checked and repaired (the result is
+        // then exactly that of always checking).
         ImproveReport start = report;
         iterate(report, false);
         const std::size_t found = intersectingPairs().size();
         allowedIntersections_ = intersections_ = inputCount.get();
         if (!keepsInput(o_)) input_.reset(), inputTree_.reset();
         start.selfIntersectionsBefore = report.selfIntersectionsBefore = allowedIntersections_;
+        ImproveReport repaired = report;
         if (found <= allowedIntersections_) {
             intersections_ = found;
+        } else if (o_.repairAtTheEnd && repairIntersections(repaired)) {
+            // The new pairs cleared where they are, by reverts to where the last iteration
+            // began and relaxation, as the guard does after an iteration.
+            report = repaired;
+            report.repairedAtTheEnd = true;
         } else {
             if (o_.refine) mesh_ = good_;
             else build(source_), good_ = mesh_;
@@ -1219,13 +1226,13 @@ void Improver::iterate(ImproveReport& report, bool guard)
     bool coarsening = o_.coarsen;
     for (int iter = 0; iter < o_.maxIterations; ++iter) {
         if (!coarsening && iter >= o_.minIterations && minQuality() >= 1) break;
-        if (guard) rememberPositions();
+        rememberPositions(); // also unguarded: the end repair reverts to the last iteration's start
         // Short for the neighbourhood first; later any needle edge the smoothing left.
         report.collapses += collapseNeedles(iter < 3 ? 0.4 : 2.0);
         if (iter >= 3 && iter + 3 < o_.maxIterations) {
             const std::size_t before = mesh_.n_vertices();
             report.capSplits += splitCaps();
-            if (guard) rememberPositions(before); // new vertices: where they were made
+            rememberPositions(before); // new vertices: where they were made
         }
         report.flips += flipPass();
         if (coarsening) {
@@ -1242,7 +1249,7 @@ void Improver::iterate(ImproveReport& report, bool guard)
         if (!guardStep()) break;
     }
     // Moves end each iteration; flips (which only raise quality) get the last word.
-    if (guard) rememberPositions();
+    if (guard) rememberPositions(); // unguarded, the end repair reverts to the last iteration's start
     report.flips += flipPass();
     buildRings();
     if (o_.preserveVolume) restoreVolume(targetVolume);

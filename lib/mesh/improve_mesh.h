@@ -58,6 +58,12 @@ struct ImproveOptions {
     /// iteration and the iterations stop. The result never has more self-intersecting
     /// pairs than the input. Costs one BVH check per iteration.
     bool repairSelfIntersections = true;
+    /// With repairSelfIntersections: the iterations run unchecked first; when they end with
+    /// more self-intersecting pairs than the input, true tries the guard's repair on the end
+    /// result (reverts to where the last iteration began, then relaxation) before redoing
+    /// them checked; false redoes them at once (the result is then exactly that of checking
+    /// every iteration, at the cost of a second run).
+    bool repairAtTheEnd = true;
     /// Measure how far the result departs from the input (ImproveReport::inputToResult and
     /// resultToInput, surfaceDeparture both ways). Two BVHs and a nearest-point query per
     /// vertex of each mesh.
@@ -93,6 +99,10 @@ struct ImproveReport {
     /// The iterations were redone, each checked for self-intersections, because the
     /// unchecked run ended with more than the input had.
     bool checkedEachIteration = false;
+    /// The unchecked run ended with more than the input had, and the guard's local repair
+    /// (reverts to where the last iteration began, then relaxation) cleared them, so the
+    /// iterations were not redone.
+    bool repairedAtTheEnd = false;
     /// From the input's vertices to the result's surface, and from the result's vertices to
     /// the input's surface (nm; when measureDeparture). Not in \c seconds.
     SurfaceDeparture inputToResult, resultToInput;

@@ -251,6 +251,7 @@ ImproveReport improveMeshInSlabs(TriangleMesh& mesh, const ImproveOptions& optio
         report.verticesReverted += r.verticesReverted;
         report.intersectionRollbacks += r.intersectionRollbacks;
         report.checkedEachIteration = report.checkedEachIteration || r.checkedEachIteration;
+        report.repairedAtTheEnd = report.repairedAtTheEnd || r.repairedAtTheEnd;
         if (b.own)
             for (const auto& [i, j] : piece.inputIntersections) {
                 double owner = kInf;

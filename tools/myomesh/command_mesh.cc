@@ -189,6 +189,7 @@ void runImprove(ImproveArgs a, const CommonFlags& flags)
     j["vertices_reverted"] = report.verticesReverted;
     j["intersection_rollbacks"] = report.intersectionRollbacks;
     j["checked_each_iteration"] = report.checkedEachIteration;
+    j["repaired_at_the_end"] = report.repairedAtTheEnd;
     j["target_met"] = report.targetMet;
     if (report.slabs > 1)
         j["slabs"] = {{"count", report.slabs},
