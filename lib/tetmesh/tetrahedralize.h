@@ -143,7 +143,8 @@ struct SliverSmoothing {
 /// surface, the bound or a region boundary) is moved, by a pattern search, to where the
 /// smallest dihedral angle of its star is largest, keeping every tetrahedron positive, no
 /// larger than the star's largest (so volume bounds that held still hold) and without a
-/// dihedral angle above the mesh's largest (which never grows).
+/// dihedral angle above the mesh's largest (which never grows). The vertices move in
+/// waves of vertices that share no tetrahedron, in parallel: the same for any thread count.
 /// Region volumes, faces and markers are unchanged; no tetrahedron of a star gets a
 /// dihedral angle smaller than the star had before.
 SliverSmoothing improveSmallDihedrals(TetMesh& mesh, double targetDeg);
