@@ -1224,6 +1224,7 @@ void Improver::iterate(ImproveReport& report, bool guard)
         coarsenEdge = 2 * sum / static_cast<double>(mesh_.n_edges());
     }
     bool coarsening = o_.coarsen;
+    rememberPositions(); // the end repair's reverts need positions even when no iteration runs
     for (int iter = 0; iter < o_.maxIterations; ++iter) {
         if (!coarsening && iter >= o_.minIterations && minQuality() >= 1) break;
         rememberPositions(); // also unguarded: the end repair reverts to the last iteration's start
