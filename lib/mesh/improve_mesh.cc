@@ -1227,7 +1227,7 @@ void Improver::iterate(ImproveReport& report, bool guard)
     rememberPositions(); // the end repair's reverts need positions even when no iteration runs
     for (int iter = 0; iter < o_.maxIterations; ++iter) {
         if (!coarsening && iter >= o_.minIterations && minQuality() >= 1) break;
-        rememberPositions(); // also unguarded: the end repair reverts to the last iteration's start
+        if (iter > 0) rememberPositions(); // also unguarded: the end repair reverts to the last iteration's start
         // Short for the neighbourhood first; later any needle edge the smoothing left.
         report.collapses += collapseNeedles(iter < 3 ? 0.4 : 2.0);
         if (iter >= 3 && iter + 3 < o_.maxIterations) {

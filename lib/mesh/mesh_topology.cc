@@ -46,7 +46,8 @@ std::vector<int> triangleComponents(const TriangleMesh& mesh, int* count)
                 const int u = incident[i];
                 if (u <= int(t)) continue; // each pair once, from its lower triangle
                 const Triangle& o = mesh.triangles[std::size_t(u)];
-                if (o[0] != b && o[1] != b && o[2] != b) continue;
+                // A repeated index (a == b) is an edge only of triangles that repeat it too.
+                if (a == b ? std::count(o.begin(), o.end(), a) < 2 : o[0] != b && o[1] != b && o[2] != b) continue;
                 const int x = findRoot(parent, int(t)), y = findRoot(parent, u);
                 if (x != y) parent[std::max(x, y)] = std::min(x, y);
             }
