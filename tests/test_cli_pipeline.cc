@@ -218,10 +218,15 @@ TEST(CliRun, EmDyadPresetOnThePhantom)
     const json manifest = json::parse(m);
     EXPECT_EQ(manifest["stages"].size(), 14u);
     EXPECT_EQ(manifest["input_checksum_fnv1a64"].get<std::string>().size(), 16u);
+    double cpuSeconds = 0.0;
     for (const json& s : manifest["stages"]) {
         EXPECT_GT(s["seconds"].get<double>(), 0.0) << s["name"];
         EXPECT_GT(s["peak_memory_mib"].get<double>(), 0.0) << s["name"];
+        ASSERT_TRUE(s.contains("cpu_seconds")) << s["name"];
+        EXPECT_GE(s["cpu_seconds"].get<double>(), 0.0) << s["name"];
+        cpuSeconds += s["cpu_seconds"].get<double>();
     }
+    EXPECT_GT(cpuSeconds, 0.1); // the meshing stages alone take more
 
     // Rerun one stage: it alone runs; the earlier stages' files stay as they were.
     const auto labelsTime = fs::last_write_time(out + "/labels.vdb");
@@ -340,7 +345,7 @@ TEST(CliRun, EmDyadPresetOnTheLmPhantomSkipsTheJsr)
     EXPECT_NE(report.find("**The segmentation found no jsr:** `labels.vdb` has no voxel of label 2"), std::string::npos) << report;
     EXPECT_NE(report.find("Not available: the jSR thickness (section 4.2)"), std::string::npos) << report;
     EXPECT_NE(report.find("Stage `tetmesh` ran without `jsr.off`"), std::string::npos) << report;
-    EXPECT_NE(report.find("| jsr_skeleton | skeleton | – | – | skipped |"), std::string::npos) << report;
+    EXPECT_NE(report.find("| jsr_skeleton | skeleton | – | – | – | skipped |"), std::string::npos) << report;
     EXPECT_EQ(report.find("## jSR thickness"), std::string::npos) << report;
     EXPECT_NE(report.find("## Tetrahedral mesh"), std::string::npos) << report;
 

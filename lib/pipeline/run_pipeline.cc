@@ -280,6 +280,7 @@ json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options
             if (!previous.is_null()) {
                 entry["seconds"] = previous.value("seconds_wall", 0.0);
                 entry["peak_memory_mib"] = previous.value("peak_memory_mib", 0.0);
+                if (previous.contains("cpu_seconds")) entry["cpu_seconds"] = previous["cpu_seconds"];
                 entry["result"] = previous.value("result", json());
             }
             manifest["stages"].push_back(entry);
@@ -302,15 +303,18 @@ json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options
             entry["log"] = logPath;
             entry["seconds"] = run.seconds;
             entry["peak_memory_mib"] = run.peakMemoryMiB;
+            entry["cpu_seconds"] = run.cpuSeconds;
             manifest["stages"].push_back(entry);
             manifest["failed_stage"] = {{"name", stage.name}, {"error", entry["error"]}, {"log", logPath}};
             break;
         }
         entry["seconds"] = run.seconds;
         entry["peak_memory_mib"] = run.peakMemoryMiB;
+        entry["cpu_seconds"] = run.cpuSeconds;
         entry["result"] = run.result;
         labelReasons.erase(stage.output);
-        writeJsonFile(resultPath, {{"seconds_wall", run.seconds}, {"peak_memory_mib", run.peakMemoryMiB}, {"result", run.result}});
+        writeJsonFile(resultPath, {{"seconds_wall", run.seconds}, {"cpu_seconds", run.cpuSeconds},
+                                   {"peak_memory_mib", run.peakMemoryMiB}, {"result", run.result}});
         manifest["stages"].push_back(entry);
     }
     manifest["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

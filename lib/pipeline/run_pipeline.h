@@ -21,6 +21,7 @@ struct StageRun {
     int exitCode = 0;
     double seconds = 0.0;
     double peakMemoryMiB = 0.0;
+    double cpuSeconds = 0.0;  ///< user plus system time of the stage and the children it waited for
     nlohmann::json result;    ///< the stage's --json output (null when it failed)
     std::string errorMessage; ///< its last error line when it failed
 };

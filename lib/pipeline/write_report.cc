@@ -314,16 +314,27 @@ std::string writePipelineReport(const json& manifest, const std::string& runDir,
             md << "- orientation " << bin << " degrees to the long axis: " << fmt(v.get<double>(), 3) << " % of the length\n";
         md << "\n";
     }
-    md << "## Stages\n\n| stage | command | seconds | peak memory (MiB) | output |\n|---|---|---|---|---|\n";
+    // CPU seconds over wall seconds shows how many cores a stage kept busy.
+    md << "## Stages\n\n| stage | command | seconds | CPU seconds | peak memory (MiB) | output |\n|---|---|---|---|---|---|\n";
     for (const json& s : manifest["stages"]) {
         md << "| " << s["name"].get<std::string>() << " | " << s["command"].get<std::string>() << " | ";
         if (s.contains("skipped")) {
-            md << "– | – | skipped |\n";
+            md << "– | – | – | skipped |\n";
             continue;
         }
-        md << fmt(s.value("seconds", 0.0), 3) << " | " << fmt(s.value("peak_memory_mib", 0.0), 4) << " | "
+        md << fmt(s.value("seconds", 0.0), 3) << " | " << (s.contains("cpu_seconds") ? fmt(s["cpu_seconds"].get<double>(), 3) : "–")
+           << " | " << fmt(s.value("peak_memory_mib", 0.0), 4) << " | "
            << (s.contains("error") ? "failed" : s.value("output", std::string())) << " |\n";
     }
+    double stageSeconds = 0.0, stageCpuSeconds = 0.0;
+    for (const json& s : manifest["stages"])
+        if (s.contains("cpu_seconds")) {
+            stageSeconds += s.value("seconds", 0.0);
+            stageCpuSeconds += s["cpu_seconds"].get<double>();
+        }
+    if (stageSeconds > 0.0)
+        md << "\nThe stages above took " << fmt(stageSeconds, 4) << " s and " << fmt(stageCpuSeconds, 4) << " s of CPU time: "
+           << fmt(stageCpuSeconds / stageSeconds, 3) << " cores busy on average.\n";
     md << "\nEvery stage's command line, result and log are in `manifest.json`, `<stage>.json` and `<stage>.log`; "
           "rerun one with `myomesh run ... --stage NAME`.\n";
     // Histograms the stages wrote.

@@ -3,7 +3,7 @@
 # stack size when asked: em-dyad on the embedded EM phantom (101 x 91 x 51), lm-network on the
 # LM phantom (153 x 102 x 51) and, with --paper-stack, on `phantom lm --dims 358,181,85`
 # (the paper's 21.1 x 10.7 x 5.0 µm at 59 nm; several minutes). Prints, for each run, the
-# wall time, the peak memory of the whole run (/usr/bin/time) and each stage's seconds and
+# wall time, the peak memory of the whole run (/usr/bin/time) and each stage's seconds, CPU seconds and
 # peak memory (manifest.json), and the report's check against the phantom's truth.
 # Usage: tools/bench/run_pipeline.sh [--paper-stack]   (MYOMESH_BUILD_JOBS: parallel build jobs)
 set -euo pipefail
@@ -35,7 +35,7 @@ seconds, kib = open(f"{work}/{name}.time").read().split()
 m = json.load(open(f"{work}/run-{name}/manifest.json"))
 print(f"\n{preset} on {name}: {float(seconds):.2f} s, peak RSS of the run {int(kib) / 1024:.0f} MiB")
 for s in m["stages"]:
-    print(f"  {s['name']:18} {s.get('seconds', 0):8.2f} s {s.get('peak_memory_mib', 0):8.0f} MiB")
+    print(f"  {s['name']:18} {s.get('seconds', 0):8.2f} s {s.get('cpu_seconds', 0):8.2f} s CPU {s.get('peak_memory_mib', 0):8.0f} MiB")
 k = m.get("key_numbers", {})
 t = k.get("tetrahedral", {})
 if t:

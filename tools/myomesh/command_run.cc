@@ -115,6 +115,8 @@ StageRun runChild(const std::vector<std::string>& argv, const std::string& logPa
     if (wait4(pid, &status, 0, &usage) < 0) throw Error("run", std::string("lost a stage: ") + std::strerror(errno));
     run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     run.peakMemoryMiB = double(usage.ru_maxrss) / 1024.0;
+    const auto secondsOf = [](const timeval& t) { return double(t.tv_sec) + 1e-6 * double(t.tv_usec); };
+    run.cpuSeconds = secondsOf(usage.ru_utime) + secondsOf(usage.ru_stime);
     if (WIFSIGNALED(status)) {
         run.exitCode = 128 + WTERMSIG(status);
         run.errorMessage = std::string("crashed (") + strsignal(WTERMSIG(status)) + ")";
