@@ -58,13 +58,14 @@ add_library(myomesh_model STATIC
   model/rasterize_density.cc)
 target_link_libraries(myomesh_model PUBLIC myomesh_skeleton myomesh_io)
 
-# Surface meshes: the indexed triangle mesh, its files and its quality report.
+# Surface meshes: the indexed triangle mesh, its files, its topology and its quality report.
 add_library(myomesh_mesh STATIC
   mesh/triangle_mesh.cc
   mesh/shape_meshes.cc
   mesh/mesh_file.cc
   mesh/triangle_intersection.cc
   mesh/triangle_bvh.cc
+  mesh/mesh_topology.cc
   mesh/mesh_quality.cc
   mesh/surface_departure.cc)
 target_include_directories(myomesh_mesh PUBLIC ${TETGEN_INCLUDE_DIR})
@@ -72,7 +73,6 @@ target_link_libraries(myomesh_mesh PUBLIC myomesh_core OpenMeshCore ${TETGEN_LIB
 
 # Isosurfaces of density grids and the repairs that make them closed and oriented.
 add_library(myomesh_surface STATIC
-  mesh/mesh_topology.cc
   mesh/extract_surface.cc
   mesh/voxelize_mesh.cc
   mesh/fade_density_near_mesh.cc)

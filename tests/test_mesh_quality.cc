@@ -3,6 +3,7 @@
 #include "core/error.h"
 #include "mesh/mesh_file.h"
 #include "mesh/mesh_quality.h"
+#include "mesh/mesh_topology.h"
 #include "mesh/shape_meshes.h"
 #include "mesh/triangle_intersection.h"
 #include "test_support.h"
@@ -15,7 +16,9 @@
 #include <cstdint>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <random>
+#include <set>
 #include <sstream>
 
 using namespace myomesh;
@@ -48,7 +51,133 @@ std::size_t histogramTotal(const MeshQuality& q)
     return n;
 }
 
+/// The counts of computeMeshQuality's topology the plain way: the edges (pairs of distinct
+/// indices, a use per appearance in a triangle) in a map, components by flood fill over
+/// the triangles that share an edge.
+struct ReferenceTopology {
+    std::size_t boundary = 0, nonmanifold = 0, components = 0;
+    long genus = 0;
+};
+
+ReferenceTopology referenceTopology(const TriangleMesh& mesh)
+{
+    std::map<std::pair<int, int>, std::vector<int>> uses;
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
+        for (int k = 0; k < 3; ++k) {
+            const int a = mesh.triangles[t][k], b = mesh.triangles[t][(k + 1) % 3];
+            if (a != b) uses[{std::min(a, b), std::max(a, b)}].push_back(int(t));
+        }
+    ReferenceTopology r;
+    std::vector<std::vector<int>> neighbours(mesh.triangles.size());
+    for (const auto& [edge, ts] : uses) {
+        r.boundary += ts.size() == 1;
+        r.nonmanifold += ts.size() > 2;
+        for (int a : ts)
+            for (int b : ts) neighbours[std::size_t(a)].push_back(b);
+    }
+    std::vector<int> component(mesh.triangles.size(), -1);
+    for (std::size_t seed = 0; seed < mesh.triangles.size(); ++seed) {
+        if (component[seed] >= 0) continue;
+        const int c = int(r.components++);
+        std::vector<int> stack = {int(seed)};
+        component[seed] = c;
+        while (!stack.empty()) {
+            const int t = stack.back();
+            stack.pop_back();
+            for (int u : neighbours[std::size_t(t)])
+                if (component[std::size_t(u)] < 0) component[std::size_t(u)] = c, stack.push_back(u);
+        }
+    }
+    for (std::size_t c = 0; c < r.components; ++c) {
+        std::set<int> vertices;
+        long faces = 0, edges = 0, open = 0;
+        for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
+            if (component[t] == int(c)) {
+                ++faces;
+                vertices.insert(mesh.triangles[t].begin(), mesh.triangles[t].end());
+            }
+        for (const auto& [edge, ts] : uses)
+            if (component[std::size_t(ts[0])] == int(c)) ++edges, open += ts.size() == 1;
+        if (open == 0) r.genus += (2 - (long(vertices.size()) - edges + faces)) / 2;
+    }
+    return r;
+}
+
+/// A soup of random triangles on \p vertices points, with repeated indices (degenerate
+/// triangles), edges of three or more triangles and components sharing vertices.
+TriangleMesh randomSoup(std::mt19937& random, int vertices, int triangles)
+{
+    TriangleMesh mesh;
+    std::uniform_real_distribution<double> coordinate(0.0, 1.0);
+    for (int v = 0; v < vertices; ++v) mesh.vertices.emplace_back(coordinate(random), coordinate(random), coordinate(random));
+    std::uniform_int_distribution<int> index(0, vertices - 1);
+    for (int t = 0; t < triangles; ++t) mesh.triangles.push_back({index(random), index(random), index(random)});
+    return mesh;
+}
+
 } // namespace
+
+TEST(MeshQuality, TopologyAgreesWithAPlainCountOnRandomSoups)
+{
+    std::mt19937 random(7);
+    for (int round = 0; round < 60; ++round) {
+        TriangleMesh mesh = randomSoup(random, 4 + round, 1 + 2 * round);
+        if (round % 3 == 0) appendMesh(mesh, torusMesh(kOrigin, 100, 30, 12, 6)); // closed, genus 1
+        if (round % 4 == 0) appendMesh(mesh, sphereMesh(kOrigin, 50, 1));
+        const ReferenceTopology r = referenceTopology(mesh);
+        MeshQualityOptions noIntersections;
+        noIntersections.selfIntersections = false;
+        const MeshQuality q = computeMeshQuality(mesh, noIntersections);
+        EXPECT_EQ(q.boundaryEdges, r.boundary) << round;
+        EXPECT_EQ(q.nonmanifoldEdges, r.nonmanifold) << round;
+        EXPECT_EQ(q.components, r.components) << round;
+        EXPECT_EQ(q.genus, r.genus) << round;
+    }
+}
+
+TEST(MeshTopology, ComponentsAgreeWithAFloodFillForAnyThreadCount)
+{
+    // triangleComponents's edges: pairs of indices, a repeated one (a, a) joining only
+    // triangles that repeat it too.
+    std::mt19937 random(11);
+    for (int round = 0; round < 40; ++round) {
+        TriangleMesh mesh = randomSoup(random, 6 + round, 1 + round);
+        appendMesh(mesh, sphereMesh(Vec3(5, 0, 0), 1, 1 + round % 3));
+        const std::size_t n = mesh.triangles.size();
+        const auto hasEdge = [&](std::size_t t, int a, int b) {
+            const Triangle& o = mesh.triangles[t];
+            if (a == b) return std::count(o.begin(), o.end(), a) >= 2;
+            return std::count(o.begin(), o.end(), b) > 0 && std::count(o.begin(), o.end(), a) > 0;
+        };
+        std::vector<int> expected(n, -1);
+        int expectedCount = 0;
+        for (std::size_t seed = 0; seed < n; ++seed) {
+            if (expected[seed] >= 0) continue;
+            std::vector<std::size_t> stack = {seed};
+            expected[seed] = expectedCount;
+            while (!stack.empty()) {
+                const std::size_t t = stack.back();
+                stack.pop_back();
+                for (std::size_t u = 0; u < n; ++u) {
+                    if (expected[u] >= 0) continue;
+                    bool shares = false;
+                    for (int k = 0; k < 3; ++k) {
+                        const int a = mesh.triangles[t][k], b = mesh.triangles[t][(k + 1) % 3];
+                        shares = shares || (hasEdge(u, a, b) && hasEdge(t, a, b));
+                    }
+                    if (shares) expected[u] = expectedCount, stack.push_back(u);
+                }
+            }
+            ++expectedCount;
+        }
+        for (int threads : {1, 2}) {
+            tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+            int count = 0;
+            EXPECT_EQ(triangleComponents(mesh, &count), expected) << round << ", " << threads << " threads";
+            EXPECT_EQ(count, expectedCount) << round;
+        }
+    }
+}
 
 TEST(MeshQuality, SphereConvergesToAnalyticAreaAndVolume)
 {

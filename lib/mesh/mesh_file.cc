@@ -71,9 +71,15 @@ std::string readFileBytes(const std::string& path)
     if (fs::is_directory(path, ec)) throw Error(path, "cannot open: is a directory");
     FilePtr file(std::fopen(path.c_str(), "rb"));
     if (!file) throw Error(path, "cannot open: " + systemErrorMessage(errno));
+    // Sized from the file first: appending chunks would copy a 1.4 GB surface twice over as
+    // the string doubles. A file whose size is unknown (a pipe) grows chunk by chunk.
     std::string bytes;
+    const std::uintmax_t size = fs::is_regular_file(path, ec) ? fs::file_size(path, ec) : 0;
+    if (!ec && size > 0) bytes.resize(std::size_t(size));
+    std::size_t filled = 0, n;
+    while (filled < bytes.size() && (n = std::fread(&bytes[filled], 1, bytes.size() - filled, file.get())) > 0) filled += n;
+    bytes.resize(filled);
     char chunk[1 << 16];
-    std::size_t n;
     while ((n = std::fread(chunk, 1, sizeof chunk, file.get())) > 0) bytes.append(chunk, n);
     if (std::ferror(file.get())) throw Error(path, "read error: " + systemErrorMessage(errno));
     return bytes;

@@ -4,14 +4,15 @@
 
 #include "core/atomic_output.h"
 #include "core/error.h"
+#include "mesh/mesh_topology.h"
 #include "mesh/triangle_bvh.h"
 #include "mesh/triangle_intersection.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 #include <tbb/parallel_reduce.h>
-#include <tbb/parallel_sort.h>
 
 #include <algorithm>
 #include <array>
@@ -106,99 +107,97 @@ TriangleSums triangleSums(const TriangleMesh& mesh)
         });
 }
 
-/// Union-find over triangles with path halving.
-struct DisjointSets {
-    std::vector<int> parent;
-    explicit DisjointSets(std::size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
-    int find(int x)
-    {
-        while (parent[std::size_t(x)] != x) {
-            parent[std::size_t(x)] = parent[std::size_t(parent[std::size_t(x)])];
-            x = parent[std::size_t(x)];
-        }
-        return x;
+/// How often triangle \p s has the edge {a, b} (a != b): twice for (a, b, a).
+inline int edgeUses(const Triangle& s, int a, int b)
+{
+    int n = 0;
+    for (int k = 0; k < 3; ++k) {
+        const int x = s[std::size_t(k)], y = s[std::size_t((k + 1) % 3)];
+        n += (x == a && y == b) || (x == b && y == a);
     }
-    void unite(int a, int b)
-    {
-        a = find(a);
-        b = find(b);
-        if (a != b) parent[std::size_t(std::max(a, b))] = std::min(a, b);
-    }
-};
+    return n;
+}
 
-/// Edge counts (boundary, non-manifold), edge-connected components and the genus.
+/// Edge counts (boundary, non-manifold), edge-connected components and the genus. An edge
+/// is a pair of distinct indices; the triangles using it are found among one end's
+/// triangles (vertex stars: 4 bytes a corner, where sorting the edges took 12).
 void topology(const TriangleMesh& mesh, MeshQuality& q)
 {
     const std::size_t nt = mesh.triangles.size();
-    struct EdgeUse { // 12 bytes, not a 16-byte 64-bit key and index: 3 per triangle
-        std::uint32_t lo, hi;
-        int triangle;
-        bool sameEdge(const EdgeUse& o) const { return lo == o.lo && hi == o.hi; }
+    const auto& triangles = mesh.triangles;
+    const VertexTriangles stars = vertexTriangles(mesh);
+    ConcurrentDisjointSets sets(nt);
+    // Each edge is counted by its lowest triangle, at that triangle's first use of it: the
+    // edges and the boundary edges each triangle counts (2 bits each), and the totals.
+    std::vector<std::uint8_t> counted(nt, 0);
+    struct EdgeCounts {
+        std::size_t boundary = 0, nonmanifold = 0;
     };
-    std::vector<EdgeUse> uses;
-    uses.reserve(3 * nt);
-    for (std::size_t i = 0; i < nt; ++i) {
-        const Triangle& t = mesh.triangles[i];
-        for (int k = 0; k < 3; ++k) {
-            const std::uint32_t a = std::uint32_t(t[std::size_t(k)]), b = std::uint32_t(t[std::size_t((k + 1) % 3)]);
-            if (a == b) continue; // a repeated index is no edge
-            uses.push_back({std::min(a, b), std::max(a, b), int(i)});
-        }
-    }
-    tbb::parallel_sort(uses.begin(), uses.end(), [](const EdgeUse& x, const EdgeUse& y) {
-        return x.lo != y.lo ? x.lo < y.lo : x.hi != y.hi ? x.hi < y.hi : x.triangle < y.triangle;
-    });
+    const EdgeCounts totals = tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, nt, 1 << 12), EdgeCounts(),
+        [&](const tbb::blocked_range<std::size_t>& r, EdgeCounts c) {
+            for (std::size_t t = r.begin(); t != r.end(); ++t) {
+                const Triangle& f = triangles[t];
+                int edges = 0, boundary = 0;
+                for (int k = 0; k < 3; ++k) {
+                    const int a = f[std::size_t(k)], b = f[std::size_t((k + 1) % 3)];
+                    if (a == b) continue; // a repeated index is no edge
+                    // (a, b, a) has the edge twice: count it at the first.
+                    bool earlier = false;
+                    for (int j = 0; j < k; ++j) {
+                        const int x = f[std::size_t(j)], y = f[std::size_t((j + 1) % 3)];
+                        earlier = earlier || (x == a && y == b) || (x == b && y == a);
+                    }
+                    if (earlier) continue;
+                    // The rows are ascending: a lower triangle with the edge counts it and
+                    // joins its other triangles, this one included.
+                    int uses = 0;
+                    bool lowest = true;
+                    for (std::size_t i = stars.start[std::size_t(a)]; i < stars.start[std::size_t(a) + 1] && lowest; ++i) {
+                        const int s = stars.triangles[i];
+                        const int n = edgeUses(triangles[std::size_t(s)], a, b);
+                        if (n == 0) continue;
+                        lowest = s >= int(t);
+                        uses += n;
+                        if (s > int(t)) sets.unite(int(t), s);
+                    }
+                    if (!lowest) continue;
+                    ++edges;
+                    if (uses == 1) ++boundary, ++c.boundary;
+                    if (uses > 2) ++c.nonmanifold;
+                }
+                counted[t] = std::uint8_t(edges | boundary << 2);
+            }
+            return c;
+        },
+        [](EdgeCounts x, const EdgeCounts& y) {
+            x.boundary += y.boundary;
+            x.nonmanifold += y.nonmanifold;
+            return x;
+        });
+    q.boundaryEdges = totals.boundary;
+    q.nonmanifoldEdges = totals.nonmanifold;
 
-    DisjointSets sets(nt);
-    for (std::size_t b = 0; b < uses.size();) {
-        std::size_t e = b + 1;
-        while (e < uses.size() && uses[e].sameEdge(uses[b])) ++e;
-        const std::size_t n = e - b;
-        if (n == 1) ++q.boundaryEdges;
-        if (n > 2) ++q.nonmanifoldEdges;
-        for (std::size_t k = b + 1; k < e; ++k) sets.unite(uses[b].triangle, uses[k].triangle);
-        b = e;
-    }
-
-    // Number the components, then count V, E, F and boundary edges of each.
-    std::vector<int> component(nt);
-    std::vector<int> id(nt, -1);
+    // V, E, F and boundary edges of each component.
     int count = 0;
-    for (std::size_t i = 0; i < nt; ++i) {
-        const int root = sets.find(int(i));
-        if (id[std::size_t(root)] < 0) id[std::size_t(root)] = count++;
-        component[i] = id[std::size_t(root)];
-    }
+    const std::vector<int> component = componentsOfSets(sets, &count);
     q.components = std::size_t(count);
     std::vector<long> V(std::size_t(count), 0), E(std::size_t(count), 0), F(std::size_t(count), 0),
         boundary(std::size_t(count), 0);
-    for (std::size_t i = 0; i < nt; ++i) ++F[std::size_t(component[i])];
-    for (std::size_t b = 0; b < uses.size();) {
-        std::size_t e = b + 1;
-        while (e < uses.size() && uses[e].sameEdge(uses[b])) ++e;
-        const std::size_t c = std::size_t(component[std::size_t(uses[b].triangle)]);
-        ++E[c];
-        if (e - b == 1) ++boundary[c];
-        b = e;
+    for (std::size_t t = 0; t < nt; ++t) {
+        const std::size_t c = std::size_t(component[t]);
+        ++F[c];
+        E[c] += counted[t] & 3;
+        boundary[c] += counted[t] >> 2;
     }
     // A vertex counts once in every component it belongs to (components may share vertices).
-    std::vector<int> vertexComponent(mesh.vertices.size(), -1);
-    std::vector<std::pair<int, int>> extra; // (vertex, component) beyond the first component
-    for (std::size_t i = 0; i < nt; ++i) {
-        const int c = component[i];
-        for (int v : mesh.triangles[i]) {
-            int& vc = vertexComponent[std::size_t(v)];
-            if (vc < 0) {
-                vc = c;
-                ++V[std::size_t(c)];
-            } else if (vc != c) {
-                extra.emplace_back(v, c);
-            }
+    for (std::size_t v = 0; v + 1 < stars.start.size(); ++v)
+        for (std::size_t i = stars.start[v]; i < stars.start[v + 1]; ++i) {
+            const int c = component[std::size_t(stars.triangles[i])];
+            bool seen = false;
+            for (std::size_t j = stars.start[v]; j < i && !seen; ++j) seen = component[std::size_t(stars.triangles[j])] == c;
+            if (!seen) ++V[std::size_t(c)];
         }
-    }
-    std::sort(extra.begin(), extra.end());
-    extra.erase(std::unique(extra.begin(), extra.end()), extra.end());
-    for (const auto& vc : extra) ++V[std::size_t(vc.second)];
 
     q.genus = 0;
     for (std::size_t c = 0; c < std::size_t(count); ++c)
@@ -314,7 +313,9 @@ MeshQuality computeMeshQuality(const TriangleMesh& mesh, const MeshQualityOption
     MeshQuality q;
     q.vertices = mesh.vertices.size();
     q.triangles = mesh.triangles.size();
-    const TriangleSums sums = triangleSums(mesh);
+    TriangleSums sums;
+    // The topology's serial parts (the vertex stars, the counts per component) beside the sums.
+    tbb::parallel_invoke([&] { sums = triangleSums(mesh); }, [&] { topology(mesh, q); });
     if (q.triangles > 0) {
         q.minAngleDeg = sums.minAngle;
         q.maxAngleDeg = sums.maxAngle;
@@ -325,7 +326,6 @@ MeshQuality computeMeshQuality(const TriangleMesh& mesh, const MeshQualityOption
     q.volume = sums.volume;
     q.degenerateTriangles = sums.degenerate;
     q.angleHistogram.assign(sums.histogram.begin(), sums.histogram.end());
-    topology(mesh, q);
     if (options.selfIntersections) q.selfIntersections = countSelfIntersections(mesh);
     return q;
 }

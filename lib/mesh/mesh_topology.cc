@@ -3,64 +3,78 @@
 #include <algorithm>
 #include <map>
 #include <numeric>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 #include <tbb/parallel_sort.h>
 
 namespace myomesh {
 
 namespace {
 
-int findRoot(std::vector<int>& parent, int i)
-{
-    while (parent[i] != i) i = parent[i] = parent[parent[i]];
-    return i;
-}
-
 double signedVolume(const Vec3& a, const Vec3& b, const Vec3& c) { return (a | (b % c)) / 6.0; }
 
 } // namespace
 
-std::vector<int> triangleComponents(const TriangleMesh& mesh, int* count)
+VertexTriangles vertexTriangles(const TriangleMesh& mesh)
 {
-    const std::size_t n = mesh.triangles.size();
-    std::vector<int> parent(n);
-    std::iota(parent.begin(), parent.end(), 0);
-    // Each vertex's triangles (compressed rows; 4 bytes a corner, where sorting the edges
-    // took 16): triangle t shares its edge (a, b) with the triangles of a's that contain b.
     int top = -1;
     for (const Triangle& t : mesh.triangles)
         for (int v : t) top = std::max(top, v);
-    std::vector<std::size_t> start(std::size_t(top) + 2, 0);
-    for (const Triangle& t : mesh.triangles)
-        for (int v : t) ++start[std::size_t(v) + 1];
-    std::partial_sum(start.begin(), start.end(), start.begin());
-    std::vector<int> incident(start.back());
-    {
-        std::vector<std::size_t> fill(start.begin(), start.end() - 1);
-        for (std::size_t t = 0; t < n; ++t)
-            for (int v : mesh.triangles[t]) incident[fill[std::size_t(v)]++] = int(t);
-    }
-    for (std::size_t t = 0; t < n; ++t)
-        for (int k = 0; k < 3; ++k) {
-            const int a = mesh.triangles[t][k], b = mesh.triangles[t][(k + 1) % 3];
-            for (std::size_t i = start[std::size_t(a)]; i < start[std::size_t(a) + 1]; ++i) {
-                const int u = incident[i];
-                if (u <= int(t)) continue; // each pair once, from its lower triangle
-                const Triangle& o = mesh.triangles[std::size_t(u)];
-                // A repeated index (a == b) is an edge only of triangles that repeat it too.
-                if (a == b ? std::count(o.begin(), o.end(), a) < 2 : o[0] != b && o[1] != b && o[2] != b) continue;
-                const int x = findRoot(parent, int(t)), y = findRoot(parent, u);
-                if (x != y) parent[std::max(x, y)] = std::min(x, y);
-            }
-        }
-    std::vector<int> component(n, -1), id(n, -1);
+    VertexTriangles stars;
+    stars.start.assign(std::max(mesh.vertices.size(), std::size_t(top + 1)) + 1, 0);
+    const auto eachVertexOnce = [](const Triangle& t, auto&& use) {
+        use(t[0]);
+        if (t[1] != t[0]) use(t[1]);
+        if (t[2] != t[0] && t[2] != t[1]) use(t[2]);
+    };
+    for (const Triangle& t : mesh.triangles) eachVertexOnce(t, [&](int v) { ++stars.start[std::size_t(v) + 1]; });
+    std::partial_sum(stars.start.begin(), stars.start.end(), stars.start.begin());
+    stars.triangles.resize(stars.start.back());
+    std::vector<std::size_t> fill(stars.start.begin(), stars.start.end() - 1);
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
+        eachVertexOnce(mesh.triangles[t], [&](int v) { stars.triangles[fill[std::size_t(v)]++] = int(t); });
+    return stars;
+}
+
+std::vector<int> componentsOfSets(const ConcurrentDisjointSets& sets, int* count)
+{
+    // Every root is its set's smallest element: numbering the roots in order numbers the
+    // components by their first triangle.
+    const std::size_t n = sets.size();
+    std::vector<int> component(n);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1 << 14), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t t = r.begin(); t != r.end(); ++t) component[t] = sets.find(int(t));
+    });
     int next = 0;
-    for (std::size_t t = 0; t < n; ++t) {
-        const int root = findRoot(parent, int(t));
-        if (id[root] < 0) id[root] = next++;
-        component[t] = id[root];
-    }
+    for (std::size_t t = 0; t < n; ++t) component[t] = component[t] == int(t) ? next++ : component[std::size_t(component[t])];
     if (count) *count = next;
     return component;
+}
+
+std::vector<int> triangleComponents(const TriangleMesh& mesh, int* count)
+{
+    const std::size_t n = mesh.triangles.size();
+    // Triangle t shares its edge (a, b) with the triangles of a's that contain b (4 bytes a
+    // corner, where sorting the edges took 16).
+    const VertexTriangles stars = vertexTriangles(mesh);
+    ConcurrentDisjointSets sets(n);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1 << 12), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t t = r.begin(); t != r.end(); ++t)
+            for (int k = 0; k < 3; ++k) {
+                const int a = mesh.triangles[t][k], b = mesh.triangles[t][(k + 1) % 3];
+                // The rows are ascending: the edge's lowest triangle joins all the others.
+                for (std::size_t i = stars.start[std::size_t(a)]; i < stars.start[std::size_t(a) + 1]; ++i) {
+                    const int u = stars.triangles[i];
+                    if (u == int(t)) continue;
+                    const Triangle& o = mesh.triangles[std::size_t(u)];
+                    // A repeated index (a == b) is an edge only of triangles that repeat it too.
+                    if (a == b ? std::count(o.begin(), o.end(), a) < 2 : o[0] != b && o[1] != b && o[2] != b) continue;
+                    if (u < int(t)) break;
+                    sets.unite(int(t), u);
+                }
+            }
+    });
+    return componentsOfSets(sets, count);
 }
 
 std::size_t removeSmallComponents(TriangleMesh& mesh, double minVolume, double* removedVolume)
