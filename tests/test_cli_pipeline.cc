@@ -281,6 +281,12 @@ TEST(CliRun, LmNetworkPresetOnThePhantom)
     std::ifstream report(dir.file("run/report.md"));
     const std::string text((std::istreambuf_iterator<char>(report)), std::istreambuf_iterator<char>());
     EXPECT_NE(text.find("ttubule was improved in 2 slabs"), std::string::npos);
+    // Where improve's time went.
+    std::ifstream improveResult(dir.file("run/improve.json"));
+    const json phases = json::parse(improveResult)["result"]["phase_seconds"];
+    for (const char* phase : {"read", "input_quality", "improve", "improve_pieces", "improve_departure", "write_and_quality"})
+        EXPECT_GE(phases.value(phase, -1.0), 0.0) << phase;
+    EXPECT_LE(phases["improve_pieces"].get<double>(), phases["improve"].get<double>());
 }
 
 TEST(CliRun, LmNetworkPresetOnTheEmPhantom)

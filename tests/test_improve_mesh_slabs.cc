@@ -15,6 +15,8 @@
 #include <cmath>
 #include <cstring>
 #include <random>
+#include <string>
+#include <vector>
 
 using namespace myomesh;
 
@@ -104,6 +106,17 @@ TEST(ImproveMeshSlabs, LongTubeMeetsTheTargetsLikeOneRun)
     ASSERT_EQ(four.slabCuts.size(), 3u);
     EXPECT_GT(four.largestPieceTriangles, input.triangles.size() / 5);
     EXPECT_LT(four.largestPieceTriangles, input.triangles.size() / 2);
+    // The phases in order, their seconds within the whole.
+    std::vector<std::string> phases;
+    double phaseTotal = 0.0;
+    for (const auto& [name, seconds] : four.phaseSeconds) {
+        phases.push_back(name);
+        EXPECT_GE(seconds, 0.0) << name;
+        phaseTotal += seconds;
+    }
+    EXPECT_EQ(phases, (std::vector<std::string>{"prepare", "pieces", "result", "self_intersections", "departure"}));
+    EXPECT_LE(phaseTotal - four.phaseSeconds.back().second, four.seconds + 1e-9); // the departure is not in seconds
+    EXPECT_TRUE(one.phaseSeconds.empty());
     EXPECT_TRUE(one.targetMet);
     EXPECT_TRUE(four.targetMet);
     EXPECT_GE(four.minAngleAfter, 20.0);

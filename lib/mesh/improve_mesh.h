@@ -113,6 +113,9 @@ struct ImproveReport {
     std::vector<double> slabCuts;
     double slabMargin = 0;
     std::size_t largestPieceTriangles = 0;
+    /// Slabs: the wall seconds of the phases (preparing, the pieces, assembling the result,
+    /// its self-intersections, the departure), in order.
+    std::vector<std::pair<std::string, double>> phaseSeconds;
     double seconds = 0;
     bool targetMet = false; ///< every angle within [targetMinAngleDeg, targetMaxAngleDeg], no self-intersections
 };

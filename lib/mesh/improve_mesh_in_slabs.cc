@@ -135,6 +135,12 @@ int improveSlabCount(const ImproveOptions& options, std::size_t triangles)
 ImproveReport improveMeshInSlabs(TriangleMesh& mesh, const ImproveOptions& options, int slabCount)
 {
     const auto t0 = std::chrono::steady_clock::now();
+    auto phaseStart = t0;
+    const auto phaseEnds = [&](ImproveReport& report, const char* name) {
+        const auto now = std::chrono::steady_clock::now();
+        report.phaseSeconds.emplace_back(name, std::chrono::duration<double>(now - phaseStart).count());
+        phaseStart = now;
+    };
     // The input as the result will be measured against it: its used vertices only.
     std::vector<char> used(mesh.vertices.size(), 0);
     for (const Triangle& t : mesh.triangles)
@@ -299,6 +305,7 @@ ImproveReport improveMeshInSlabs(TriangleMesh& mesh, const ImproveOptions& optio
         batches[j % 2].push_back({below - margin, above + margin, below + margin, above - margin, true, below, above});
     }
     for (double c : cuts) batches[2].push_back({c - 3 * margin, c + 3 * margin, c - 2 * margin, c + 2 * margin, false, 0, 0});
+    phaseEnds(report, "prepare");
     {
         Progress progress("improve: " + std::to_string(k + 1) + " slabs and " + std::to_string(k) + " windows", 2 * k + 1);
         std::mutex progressMutex;
@@ -330,6 +337,7 @@ ImproveReport improveMeshInSlabs(TriangleMesh& mesh, const ImproveOptions& optio
         }
     }
 
+    phaseEnds(report, "pieces");
     // The result: the live triangles and the vertices they use, in order.
     TriangleMesh result = submesh(s.mesh, s.alive);
     s = Surface();
@@ -338,15 +346,18 @@ ImproveReport improveMeshInSlabs(TriangleMesh& mesh, const ImproveOptions& optio
     const AngleRange after = angleRange(result);
     report.minAngleAfter = after.lo, report.maxAngleAfter = after.hi;
     report.targetMet = after.lo >= options.targetMinAngleDeg && after.hi <= options.targetMaxAngleDeg;
+    phaseEnds(report, "result");
     if (options.checkSelfIntersections || options.repairSelfIntersections) {
         report.selfIntersections = countSelfIntersectionsInSlabs(result, axis, cuts, edgeLengths(result).second);
         if (options.checkSelfIntersections) report.targetMet = report.targetMet && report.selfIntersections == 0;
+        phaseEnds(report, "self_intersections");
     }
     report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (options.measureDeparture) {
         // Side by side: each direction's slab loop has serial parts (the parts' submeshes).
         tbb::parallel_invoke([&] { report.inputToResult = surfaceDepartureInSlabs(input, result, axis, cuts, margin); },
                              [&] { report.resultToInput = surfaceDepartureInSlabs(result, input, axis, cuts, margin); });
+        phaseEnds(report, "departure");
     }
     mesh = std::move(result);
     return report;

@@ -130,6 +130,7 @@ void runImprove(ImproveArgs a, const CommonFlags& flags)
     checkMeshOutput(a.output);
     const auto start = std::chrono::steady_clock::now();
     TriangleMesh mesh = readMesh(a.input);
+    const double readSeconds = secondsSince(start);
     // The self-intersections before and after are those the improvement's guard counts
     // (each a full pass over the triangles: not done twice).
     MeshQualityOptions noIntersections;
@@ -166,7 +167,9 @@ void runImprove(ImproveArgs a, const CommonFlags& flags)
         a.options.regionMin = Vec3(a.region[0], a.region[1], a.region[2]);
         a.options.regionMax = Vec3(a.region[3], a.region[4], a.region[5]);
     }
+    const double beforeImproving = secondsSince(start);
     const ImproveReport report = improveMesh(mesh, a.options);
+    const double afterImproving = secondsSince(start);
     MeshQuality before = beforeQuality.get();
     before.selfIntersections = report.selfIntersectionsBefore;
     MeshQuality after;
@@ -197,6 +200,15 @@ void runImprove(ImproveArgs a, const CommonFlags& flags)
                       {"cuts_nm", report.slabCuts},
                       {"margin_nm", report.slabMargin},
                       {"largest_piece_triangles", report.largestPieceTriangles}};
+    // Where the time went: reading; the input's quality (beside the improvement unless in
+    // slabs); improving (the slabs' phases); writing beside the result's quality.
+    nlohmann::json phases = nlohmann::json::object();
+    phases["read"] = readSeconds;
+    if (inSlabs) phases["input_quality"] = beforeImproving - readSeconds;
+    phases["improve"] = afterImproving - beforeImproving;
+    for (const auto& [name, seconds] : report.phaseSeconds) phases["improve_" + name] = seconds;
+    phases["write_and_quality"] = secondsSince(start) - afterImproving;
+    j["phase_seconds"] = phases;
     j["volume_change"] = before.volume != 0.0 ? after.volume / before.volume - 1.0 : 0.0;
     j["departure_nm"] = {{"input_to_result", departureJson(report.inputToResult)},
                          {"result_to_input", departureJson(report.resultToInput)}};
