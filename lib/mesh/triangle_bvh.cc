@@ -6,7 +6,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numeric>
 
 namespace myomesh {
 
@@ -61,7 +60,7 @@ TriangleBvh::TriangleBvh(const TriangleMesh& mesh) : mesh_(&mesh)
 {
     const std::size_t n = mesh.triangles.size();
     boxes_.resize(n);
-    centroids_.resize(n);
+    std::vector<BuildItem> items(n);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
             const Triangle& t = mesh.triangles[i];
@@ -74,15 +73,17 @@ TriangleBvh::TriangleBvh(const TriangleMesh& mesh) : mesh_(&mesh)
                     b.hi[k] = std::max(b.hi[k], x);
                 }
             boxes_[i] = b;
-            for (int k = 0; k < 3; ++k) centroids_[i][std::size_t(k)] = b.lo[k] + b.hi[k];
+            items[i].triangle = int(i);
+            for (int k = 0; k < 3; ++k) items[i].centre[k] = float(b.lo[k] + b.hi[k]);
         }
     });
     order_.resize(n);
-    std::iota(order_.begin(), order_.end(), 0);
     if (n == 0) return;
     nodes_.resize(nodeCount(n));
-    build(0, 0, int(n));
-    std::vector<std::array<double, 3>>().swap(centroids_); // needed for the build only
+    build(items, 0, 0, int(n));
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1 << 14), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t k = r.begin(); k != r.end(); ++k) order_[k] = items[k].triangle;
+    });
 }
 
 /// Nodes of the subtree over \p n triangles (depends on n only; memoized).
@@ -96,22 +97,22 @@ std::size_t TriangleBvh::nodeCount(std::size_t n)
     return c;
 }
 
-void TriangleBvh::build(int index, int b, int e)
+void TriangleBvh::build(std::vector<BuildItem>& items, int index, int b, int e)
 {
     Node& node = nodes_[std::size_t(index)];
     if (e - b <= kLeafSize) {
         node.begin = b;
         node.count = e - b;
-        node.box = boxes_[std::size_t(order_[std::size_t(b)])];
-        for (int k = b + 1; k < e; ++k) node.box.extend(boxes_[std::size_t(order_[std::size_t(k)])]);
+        node.box = boxes_[std::size_t(items[std::size_t(b)].triangle)];
+        for (int k = b + 1; k < e; ++k) node.box.extend(boxes_[std::size_t(items[std::size_t(k)].triangle)]);
         return;
     }
-    // Split at the median centroid along the widest extent of the centroids.
-    double lo[3], hi[3];
-    for (int k = 0; k < 3; ++k) lo[k] = hi[k] = centroids_[std::size_t(order_[std::size_t(b)])][std::size_t(k)];
+    // Split at the median centre along the widest extent of the centres.
+    float lo[3], hi[3];
+    for (int k = 0; k < 3; ++k) lo[k] = hi[k] = items[std::size_t(b)].centre[k];
     for (int i = b + 1; i < e; ++i)
         for (int k = 0; k < 3; ++k) {
-            const double x = centroids_[std::size_t(order_[std::size_t(i)])][std::size_t(k)];
+            const float x = items[std::size_t(i)].centre[k];
             lo[k] = std::min(lo[k], x);
             hi[k] = std::max(hi[k], x);
         }
@@ -119,18 +120,18 @@ void TriangleBvh::build(int index, int b, int e)
     for (int k = 1; k < 3; ++k)
         if (hi[k] - lo[k] > hi[axis] - lo[axis]) axis = k;
     const int mid = b + (e - b) / 2;
-    std::nth_element(order_.begin() + b, order_.begin() + mid, order_.begin() + e, [&](int x, int y) {
-        const double cx = centroids_[std::size_t(x)][std::size_t(axis)], cy = centroids_[std::size_t(y)][std::size_t(axis)];
-        return cx < cy || (cx == cy && x < y);
+    // Ties by index: the halves, and so the tree, depend on the mesh only.
+    std::nth_element(items.begin() + b, items.begin() + mid, items.begin() + e, [axis](const BuildItem& x, const BuildItem& y) {
+        return x.centre[axis] < y.centre[axis] || (x.centre[axis] == y.centre[axis] && x.triangle < y.triangle);
     });
     const int left = index + 1, right = index + 1 + int(countOf(std::size_t(mid - b)));
     node.count = 0;
     node.right = right;
     if (e - b > 32768) {
-        tbb::parallel_invoke([&] { build(left, b, mid); }, [&] { build(right, mid, e); });
+        tbb::parallel_invoke([&] { build(items, left, b, mid); }, [&] { build(items, right, mid, e); });
     } else {
-        build(left, b, mid);
-        build(right, mid, e);
+        build(items, left, b, mid);
+        build(items, right, mid, e);
     }
     node.box = nodes_[std::size_t(left)].box;
     node.box.extend(nodes_[std::size_t(right)].box);

@@ -99,13 +99,19 @@ private:
         int begin = 0, count = 0, right = 0;
     };
 
+    /// A triangle while the tree is built: its box centre (twice, in floats: the splits need
+    /// no more) beside its index, so the median selections read memory in order.
+    struct BuildItem {
+        float centre[3];
+        int triangle;
+    };
+
     std::size_t nodeCount(std::size_t n);
     std::size_t countOf(std::size_t n) const { return n <= std::size_t(kLeafSize) ? 1 : counts_.at(n); }
-    void build(int index, int b, int e);
+    void build(std::vector<BuildItem>& items, int index, int b, int e);
 
     const TriangleMesh* mesh_;
     std::vector<Box> boxes_;
-    std::vector<std::array<double, 3>> centroids_;
     std::vector<int> order_;
     std::vector<Node> nodes_;
     std::map<std::size_t, std::size_t> counts_;
