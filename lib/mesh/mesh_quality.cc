@@ -22,7 +22,6 @@
 #include <cstdio>
 #include <fstream>
 #include <limits>
-#include <numeric>
 #include <sstream>
 
 namespace myomesh {

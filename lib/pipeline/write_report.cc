@@ -316,22 +316,22 @@ std::string writePipelineReport(const json& manifest, const std::string& runDir,
     }
     // CPU seconds over wall seconds shows how many cores a stage kept busy.
     md << "## Stages\n\n| stage | command | seconds | CPU seconds | peak memory (MiB) | output |\n|---|---|---|---|---|---|\n";
+    double stageSeconds = 0.0, stageCpuSeconds = 0.0; // of the stages whose CPU time is known
     for (const json& s : manifest["stages"]) {
         md << "| " << s["name"].get<std::string>() << " | " << s["command"].get<std::string>() << " | ";
         if (s.contains("skipped")) {
             md << "– | – | – | skipped |\n";
             continue;
         }
-        md << fmt(s.value("seconds", 0.0), 3) << " | " << (s.contains("cpu_seconds") ? fmt(s["cpu_seconds"].get<double>(), 3) : "–")
-           << " | " << fmt(s.value("peak_memory_mib", 0.0), 4) << " | "
-           << (s.contains("error") ? "failed" : s.value("output", std::string())) << " |\n";
-    }
-    double stageSeconds = 0.0, stageCpuSeconds = 0.0;
-    for (const json& s : manifest["stages"])
-        if (s.contains("cpu_seconds")) {
+        const bool cpuKnown = s.contains("cpu_seconds");
+        if (cpuKnown) {
             stageSeconds += s.value("seconds", 0.0);
             stageCpuSeconds += s["cpu_seconds"].get<double>();
         }
+        md << fmt(s.value("seconds", 0.0), 3) << " | " << (cpuKnown ? fmt(s["cpu_seconds"].get<double>(), 3) : "–") << " | "
+           << fmt(s.value("peak_memory_mib", 0.0), 4) << " | " << (s.contains("error") ? "failed" : s.value("output", std::string()))
+           << " |\n";
+    }
     if (stageSeconds > 0.0)
         md << "\nThe stages above took " << fmt(stageSeconds, 4) << " s and " << fmt(stageCpuSeconds, 4) << " s of CPU time: "
            << fmt(stageCpuSeconds / stageSeconds, 3) << " cores busy on average.\n";
