@@ -4,6 +4,7 @@
 #include "cli_common.h"
 #include "commands.h"
 
+#include "core/atomic_output.h"
 #include "core/error.h"
 #include "core/progress.h"
 #include "core/provenance.h"
@@ -65,6 +66,9 @@ int runMyomesh(int argc, const char* const* argv)
             processProvenance().parameters = optionsAsJson(*command.app);
             command.run();
         }
+    } catch (const Interrupted& e) {
+        std::cerr << "myomesh: " << e.what() << std::endl;
+        return 128 + e.signal();
     } catch (const Error& e) {
         std::cerr << "myomesh: error: " << e.subject() << ": " << e.problem() << std::endl;
         return 1;
@@ -77,4 +81,11 @@ int runMyomesh(int argc, const char* const* argv)
 
 } // namespace myomesh::cli
 
-int main(int argc, char** argv) { return myomesh::cli::runMyomesh(argc, argv); }
+int main(int argc, char** argv)
+{
+    // SIGINT, SIGTERM and SIGHUP remove the temporary files of the outputs being written; a
+    // file size limit makes writes fail with EFBIG (an error naming the file) instead of
+    // killing the program with SIGXFSZ.
+    myomesh::installInterruptCleanup();
+    return myomesh::cli::runMyomesh(argc, argv);
+}
