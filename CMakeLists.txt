@@ -10,6 +10,19 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 add_compile_options(-Wall -Wextra -Wno-deprecated-declarations)
 
+# Fuzzing build (tests/fuzz/README.md): clang, everything under AddressSanitizer and
+# UndefinedBehaviorSanitizer with libFuzzer's coverage instrumentation; adds the fuzz_*
+# targets. Off by default: the normal build is unchanged.
+option(MYOMESH_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; ASan + UBSan)" OFF)
+if(MYOMESH_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "MYOMESH_FUZZ needs clang (libFuzzer): CC=clang-14 CXX=clang++-14 cmake -DMYOMESH_FUZZ=ON ...")
+  endif()
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fsanitize=fuzzer-no-link -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 # Debian's libopenvdb-dev ships FindOpenVDB.cmake under the multiarch cmake folder.
 list(APPEND CMAKE_MODULE_PATH
   /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB
@@ -28,6 +41,9 @@ configure_file(lib/core/version.h.in ${CMAKE_BINARY_DIR}/generated/myomesh/versi
 
 add_subdirectory(lib)
 add_subdirectory(tools)
+if(MYOMESH_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
 
 include(CTest)
 if(BUILD_TESTING)

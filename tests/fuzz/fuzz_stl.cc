@@ -1,0 +1,8 @@
+// libFuzzer target: the STL reader (readMesh on a .stl file). See fuzz_mesh.h.
+#include "fuzz_mesh.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size)
+{
+    myomesh_fuzz::fuzzMesh(data, size, ".stl");
+    return 0;
+}
