@@ -355,11 +355,11 @@ void writeSliceOverlayPng(const std::string& path, const openvdb::FloatGrid& ima
     if (!file) throw Error(path, "cannot write: " + systemErrorMessage(errno));
     std::string message;
     const bool encoded = encodePng(file, g.width, g.height, rgb, texts, message);
-    const bool flushed = std::fflush(file) == 0 && !std::ferror(file);
-    const int err = errno;
-    const bool closed = std::fclose(file) == 0;
-    if (!encoded) throw Error(path, "cannot write PNG: " + message);
-    if (!flushed || !closed) throw Error(path, "cannot write: " + systemErrorMessage(err));
+    if (!encoded) {
+        std::fclose(file);
+        throw Error(path, "cannot write PNG: " + message);
+    }
+    closeFileChecked(file, path);
     out.commit();
 }
 
@@ -537,15 +537,7 @@ void writeMeshRenderingSvg(const std::string& path, const std::vector<RenderedMe
 {
     checkWritableOutput(path);
     const std::string text = meshRenderingSvg(meshes, options);
-    AtomicOutput out(path);
-    {
-        std::ofstream file(out.temporaryPath(), std::ios::binary);
-        if (!file) throw Error(path, "cannot write: " + systemErrorMessage(errno));
-        file << text;
-        file.flush();
-        if (!file) throw Error(path, "cannot write: " + systemErrorMessage(errno));
-    }
-    out.commit();
+    writeFileAtomically(path, text);
 }
 
 } // namespace myomesh

@@ -48,6 +48,7 @@ std::vector<ReportFigure> writeReportFigures(const json& manifest, const std::st
     for (const auto& [stage, file] : stageOutputs(manifest, "segment")) labelsPath = (dir / file).string();
     if (imagePath.empty() && manifest.contains("input")) imagePath = manifest["input"];
     if (!imagePath.empty() && fs::exists(imagePath)) {
+        const std::string slicePath = (dir / "slice_z.png").string();
         try {
             ReadOptions read;
             read.valueType = VolumeValueType::Float;
@@ -60,7 +61,7 @@ std::vector<ReportFigure> writeReportFigures(const json& manifest, const std::st
             }
             if (image) {
                 SliceOptions o;
-                writeSliceOverlayPng((dir / "slice_z.png").string(), *image, labels.get(), o);
+                writeSliceOverlayPng(slicePath, *image, labels.get(), o);
                 std::string caption = "Middle z slice of " + fs::path(imagePath).filename().string();
                 if (labels) {
                     caption += " with the segmentation (" + fs::path(labelsPath).filename().string() + ") overlaid:";
@@ -74,8 +75,10 @@ std::vector<ReportFigure> writeReportFigures(const json& manifest, const std::st
                 }
                 figures.push_back({"slice_z.png", caption});
             }
-        } catch (const Error&) {
+        } catch (const Error& e) {
             // A figure is a courtesy: an unreadable intermediate leaves it out, not the report.
+            // A figure that cannot be written is an error, as any other write's.
+            if (e.subject() == slicePath) throw;
         }
     }
     // The final surfaces: the improved meshes, else the raw isosurfaces.

@@ -342,13 +342,7 @@ std::string writePipelineReport(const json& manifest, const std::string& runDir,
         if (fs::exists(fs::path(runDir) / file)) md << "\n![" << file << "](" << file << ")\n";
 
     const std::string path = runDir + "/report.md";
-    AtomicOutput out(path);
-    {
-        std::ofstream f(out.temporaryPath());
-        f << md.str();
-        if (!f) throw Error(path, "cannot write");
-    }
-    out.commit();
+    writeFileAtomically(path, md.str());
     return path;
 }
 
