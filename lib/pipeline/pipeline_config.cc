@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -45,6 +46,37 @@ std::string optionValue(const json& value, const std::string& key)
 }
 
 bool isRunFile(const std::string& s) { return !s.empty() && s != "$input" && s[0] != '/'; }
+
+bool isOutputPrefixOption(const std::string& key) { return key == "histograms" || key == "histogram"; }
+
+/// Whether a relative path stays inside the run folder (no absolute path, no way up).
+bool staysInRunFolder(const std::string& path)
+{
+    const std::filesystem::path p(path);
+    if (p.empty() || p.is_absolute() || p.has_root_name() || p.has_root_directory()) return false;
+    const std::filesystem::path normal = p.lexically_normal();
+    return normal.empty() || *normal.begin() != "..";
+}
+
+/// Every file a stage writes stays in the run folder: the options that name outputs must be
+/// "@file" there, and the stage's output is given by "output", not by an option. \p where
+/// names the stage's key for the errors ("config.json: stages[2]", or "--set").
+void checkStageWritesInRunFolder(const StageSpec& stage, const std::string& where)
+{
+    for (const auto& [key, value] : stage.options.items()) {
+        const std::string at = where + ".options." + key;
+        if (key == "o" || key == "output" || key == "out")
+            throw Error(at, "the stage's output file is its \"output\" (a file name in the run folder), not an option");
+        if (!isOutputOption(key) || value.is_boolean()) continue;
+        const std::string text = value.is_string() ? value.get<std::string>() : value.dump();
+        if (!value.is_string() || text.size() < 2 || text[0] != '@')
+            throw Error(at, "'" + text + "': the stage writes this file, so it must be in the run folder, written \"@" +
+                                (isOutputPrefixOption(key) ? std::string("prefix_") : std::string("file")) + "\"");
+        if (!staysInRunFolder(text.substr(1)))
+            throw Error(at, "'" + text + "' is outside the run folder: every file a stage writes must stay in it");
+        if (!isOutputPrefixOption(key) && text.back() == '/') throw Error(at, "'" + text + "': expected a file name, not a folder");
+    }
+}
 
 /// A stage's "skip_unless_label" object; \p where is its key for the errors.
 SkipUnlessLabel parseSkipUnlessLabel(const json& j, const std::string& where, const std::set<std::string>& produced)
@@ -143,6 +175,7 @@ PipelineConfig parsePipelineConfig(const json& config, const std::string& subjec
                 if (key.empty() || key[0] == '-') throw Error(where + ".options." + key, "write option names without dashes");
             }
         }
+        checkStageWritesInRunFolder(stage, where);
         if (s.contains("skip_unless_label")) stage.skipUnlessLabel = parseSkipUnlessLabel(s["skip_unless_label"], where + ".skip_unless_label", produced);
         for (const std::string& f : stageInputFiles(stage))
             if (!produced.count(f))
@@ -289,6 +322,7 @@ void setStageOptions(PipelineConfig& config, const std::vector<std::string>& ass
         if (value.is_discarded() || !(value.is_number() || value.is_boolean() || value.is_null())) value = text;
         if (value.is_null()) stage->options.erase(key);
         else stage->options[key] = value;
+        checkStageWritesInRunFolder(*stage, "--set " + stageName);
     }
 }
 
@@ -352,11 +386,27 @@ std::vector<std::string> stageInputFiles(const StageSpec& stage)
         if (value.is_string()) {
             const std::string v = value.get<std::string>();
             // "@file" options that a stage writes (graph, branches, histograms) are outputs, not inputs.
-            if (v.size() > 1 && v[0] == '@' && key != "graph" && key != "branches" && key != "histograms" && key != "swc" &&
-                key != "histogram" && key != "arrival")
-                files.push_back(v.substr(1));
+            if (v.size() > 1 && v[0] == '@' && !isOutputOption(key)) files.push_back(v.substr(1));
         }
     if (stage.skipUnlessLabel) files.push_back(stage.skipUnlessLabel->file);
+    return files;
+}
+
+bool isOutputOption(const std::string& key)
+{
+    return key == "graph" || key == "branches" || key == "swc" || key == "arrival" || key == "write-poly" ||
+           isOutputPrefixOption(key);
+}
+
+std::vector<std::string> stageOutputFiles(const StageSpec& stage)
+{
+    std::vector<std::string> files;
+    if (!stage.output.empty()) files.push_back(stage.output);
+    for (const auto& [key, value] : stage.options.items())
+        if (isOutputOption(key) && !isOutputPrefixOption(key) && value.is_string()) {
+            const std::string v = value.get<std::string>();
+            if (v.size() > 1 && v[0] == '@') files.push_back(std::filesystem::path(v.substr(1)).lexically_normal().string());
+        }
     return files;
 }
 

@@ -82,6 +82,15 @@ std::vector<std::string> stageArguments(const StageSpec& stage, const PipelineCo
 /// "@file" option values and its skip_unless_label file.
 std::vector<std::string> stageInputFiles(const StageSpec& stage);
 
+/// Whether a stage option names a file the stage writes (graph, branches, swc, arrival,
+/// write-poly) or the prefix of files it writes (histograms, histogram). Their values must be
+/// "@file" inside the run folder; parsePipelineConfig and setStageOptions reject others.
+bool isOutputOption(const std::string& key);
+
+/// The run-folder files a stage writes: its output and its output options' files (not the
+/// prefixes' files).
+std::vector<std::string> stageOutputFiles(const StageSpec& stage);
+
 /// Whether a positional input is optional ("?file").
 bool isOptionalInput(const std::string& input);
 
