@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <csignal>
 #include <chrono>
 #include <cstdio>
 #include <ctime>
@@ -19,6 +20,7 @@
 #include <map>
 #include <optional>
 #include <set>
+#include <sys/stat.h>
 
 namespace myomesh {
 
@@ -39,16 +41,7 @@ std::string fileChecksum(const std::string& path)
     return hex;
 }
 
-void writeJsonFile(const std::string& path, const json& j)
-{
-    AtomicOutput out(path);
-    {
-        std::ofstream f(out.temporaryPath());
-        f << j.dump(2) << "\n";
-        if (!f) throw Error(path, "cannot write");
-    }
-    out.commit();
-}
+void writeJsonFile(const std::string& path, const json& j) { writeFileAtomically(path, j.dump(2) + "\n"); }
 
 json readJsonFile(const std::string& path)
 {
@@ -88,6 +81,73 @@ std::string nowIso8601()
     char text[32];
     std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
     return text;
+}
+
+std::string signalName(int sig)
+{
+    switch (sig) {
+    case SIGINT: return "SIGINT";
+    case SIGTERM: return "SIGTERM";
+    case SIGHUP: return "SIGHUP";
+    default: return "signal " + std::to_string(sig);
+    }
+}
+
+/// What identifies a file's version cheaply: its size and modification time (null: missing).
+json fileStamp(const std::string& path)
+{
+    struct stat st {};
+    if (::stat(path.c_str(), &st) != 0) return nullptr;
+    return {{"size", (long long)st.st_size}, {"mtime_ns", (long long)st.st_mtim.tv_sec * 1000000000LL + (long long)st.st_mtim.tv_nsec}};
+}
+
+/// What a stage's result depends on: the myomesh version, its command line (run-folder paths
+/// written $RUN, so a moved folder resumes too), the stamps of the files it reads, and the
+/// checksum of the pipeline's input when it reads that.
+json stageFingerprint(const StageSpec& asRun, const PipelineConfig& config, const std::string& inputChecksum, const std::string& dir)
+{
+    std::string line = asRun.command;
+    for (const std::string& a : stageArguments(asRun, config, "$RUN")) line += " " + a;
+    json inputs = json::object();
+    for (const std::string& f : stageInputFiles(asRun)) inputs[f] = fileStamp(dir + "/" + f);
+    bool readsInput = false;
+    for (const std::string& in : asRun.inputs) {
+        if (in == "$input") readsInput = true;
+        else if (!in.empty() && in[0] == '/') inputs[in] = fileStamp(in);
+    }
+    for (const auto& [key, value] : asRun.options.items()) {
+        if (!value.is_string()) continue;
+        const std::string v = value.get<std::string>();
+        if (v == "$input") readsInput = true;
+        else if (!v.empty() && v[0] == '/') inputs[v] = fileStamp(v);
+    }
+    json fingerprint{{"myomesh_version", processProvenance().version}, {"command_line", line}, {"inputs", inputs}};
+    if (readsInput) fingerprint["input_checksum_fnv1a64"] = inputChecksum;
+    return fingerprint;
+}
+
+/// The stamps of the files a stage wrote.
+json stageOutputStamps(const StageSpec& asRun, const std::string& dir)
+{
+    json outputs = json::object();
+    for (const std::string& f : stageOutputFiles(asRun)) outputs[f] = fileStamp(dir + "/" + f);
+    return outputs;
+}
+
+/// Whether \p previous (a stage's `<stage>.json`) is a finished run of the stage with this
+/// fingerprint whose outputs are still as it wrote them.
+bool isUpToDate(const json& previous, const json& fingerprint, const StageSpec& asRun, const std::string& dir)
+{
+    if (!previous.is_object() || previous.contains("skipped") || !previous.contains("fingerprint") ||
+        previous["fingerprint"] != fingerprint || !previous.contains("outputs") || !previous["outputs"].is_object())
+        return false;
+    const json& outputs = previous["outputs"];
+    for (const std::string& f : stageOutputFiles(asRun))
+        if (!outputs.contains(f)) return false;
+    if (!asRun.output.empty() && outputs[asRun.output].is_null()) return false;
+    for (const auto& [f, stamp] : outputs.items())
+        if (fileStamp(dir + "/" + f) != stamp) return false;
+    return true;
 }
 
 /// Why a stage's output is missing from this run: the reason, and the stage that was skipped.
@@ -158,6 +218,9 @@ json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options
     fs::create_directories(dir, ec);
     if (ec || !fs::is_directory(dir)) throw Error(dir, "cannot create the run folder: " + ec.message());
     checkWritableOutput(dir + "/manifest.json");
+    // What a killed run (SIGKILL, a power cut) left half-written.
+    removeStaleTemporaries(dir);
+    const bool resume = options.resume && options.onlyStages.empty() && options.fromStage.empty();
     for (const std::string& name : options.onlyStages)
         if (std::none_of(config.stages.begin(), config.stages.end(), [&](const StageSpec& s) { return s.name == name; }))
             throw Error("--stage", "no stage named '" + name + "'");
@@ -215,7 +278,9 @@ json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options
         manifest["input"] = config.input;
         manifest["input_checksum_fnv1a64"] = fileChecksum(config.input);
     }
+    const std::string inputChecksum = manifest.value("input_checksum_fnv1a64", std::string());
     manifest["stages"] = json::array();
+    bool interrupted = false;
     std::future<std::vector<ReportFigure>> figuresDrawn;
     const auto start = std::chrono::steady_clock::now();
     const std::string count = std::to_string(config.stages.size());
@@ -286,6 +351,21 @@ json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options
             manifest["stages"].push_back(entry);
             continue;
         }
+        const json fingerprint = stageFingerprint(plan.asRun, config, inputChecksum, dir);
+        if (resume) {
+            const json previous = readJsonFile(resultPath);
+            if (isUpToDate(previous, fingerprint, plan.asRun, dir)) {
+                entry["rerun"] = false;
+                entry["up_to_date"] = true;
+                entry["seconds"] = previous.value("seconds_wall", 0.0);
+                entry["peak_memory_mib"] = previous.value("peak_memory_mib", 0.0);
+                if (previous.contains("cpu_seconds")) entry["cpu_seconds"] = previous["cpu_seconds"];
+                entry["result"] = previous.value("result", json());
+                manifest["stages"].push_back(entry);
+                if (!options.quiet) note("[" + std::to_string(i + 1) + "/" + count + "] " + stage.name + ": up to date");
+                continue;
+            }
+        }
         if (!options.quiet) {
             std::string without;
             for (const std::string& f : plan.dropped) without += (without.empty() ? "" : ", ") + f + " (" + skipped.at(f).stage + " was skipped)";
@@ -295,7 +375,23 @@ json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options
         for (std::size_t k = i + 1; k < config.stages.size(); ++k) lastRun = lastRun && !selected(k);
         if (figures && lastRun && !figuresDrawn.valid() && !reportFiguresRead(stage.command))
             figuresDrawn = std::async(std::launch::async, [manifest, &dir] { return writeReportFigures(manifest, dir); });
+        // Until it finishes, the stage has no result: a failed or interrupted stage is redone.
+        {
+            std::error_code ignored;
+            fs::remove(resultPath, ignored);
+        }
         StageRun run = runner(plan.asRun, args, logPath);
+        if (run.interruptedBy != 0 && run.exitCode != 0) {
+            // Its outputs are as they were (each is committed whole or not at all): a rerun redoes it.
+            entry["interrupted"] = signalName(run.interruptedBy);
+            entry["log"] = logPath;
+            entry["seconds"] = run.seconds;
+            manifest["stages"].push_back(entry);
+            manifest["interrupted"] = {{"signal", signalName(run.interruptedBy)}, {"signal_number", run.interruptedBy},
+                                       {"stage", stage.name}, {"stage_finished", false}};
+            interrupted = true;
+            break;
+        }
         if (run.exitCode != 0) {
             // Keep what the earlier stages made: the manifest says which stage failed and why.
             entry["exit_code"] = run.exitCode;
@@ -314,13 +410,28 @@ json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options
         entry["result"] = run.result;
         labelReasons.erase(stage.output);
         writeJsonFile(resultPath, {{"seconds_wall", run.seconds}, {"cpu_seconds", run.cpuSeconds},
-                                   {"peak_memory_mib", run.peakMemoryMiB}, {"result", run.result}});
+                                   {"peak_memory_mib", run.peakMemoryMiB}, {"result", run.result},
+                                   {"fingerprint", fingerprint}, {"outputs", stageOutputStamps(plan.asRun, dir)}});
         manifest["stages"].push_back(entry);
+        if (run.interruptedBy != 0) {
+            manifest["interrupted"] = {{"signal", signalName(run.interruptedBy)}, {"signal_number", run.interruptedBy},
+                                       {"stage", stage.name}, {"stage_finished", true}};
+            interrupted = true;
+            break;
+        }
     }
     manifest["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     manifest["finished"] = nowIso8601();
     writeJsonFile(dir + "/manifest.json", manifest);
-    if (figures) *figures = figuresDrawn.valid() ? figuresDrawn.get() : writeReportFigures(manifest, dir);
+    if (interrupted) return manifest; // no figures: the run stops as soon as it can
+    if (figures) {
+        try {
+            *figures = figuresDrawn.valid() ? figuresDrawn.get() : writeReportFigures(manifest, dir);
+        } catch (const Error&) {
+            // After a failed stage that stage's error is the one to report, not a figure's.
+            if (!manifest.contains("failed_stage")) throw;
+        }
+    }
     return manifest;
 }
 

@@ -24,6 +24,7 @@ struct StageRun {
     double cpuSeconds = 0.0;  ///< user plus system time of the stage and the children it waited for
     nlohmann::json result;    ///< the stage's --json output (null when it failed)
     std::string errorMessage; ///< its last error line when it failed
+    int interruptedBy = 0;    ///< the signal (SIGINT, SIGTERM, SIGHUP) that `run` received and passed on to the stage, or 0
 };
 
 /// Runs `myomesh <command> <arguments...>`; \p logPath receives the stage's stderr.
@@ -35,6 +36,11 @@ struct RunPipelineOptions {
     std::vector<std::string> onlyStages; ///< run just these (the others' results are read from the folder)
     std::string fromStage;               ///< run this stage and the ones after it
     bool quiet = false;
+    /// Without onlyStages and fromStage: a stage whose `<stage>.json` records the same command
+    /// line, the same inputs (size and modification time of each run-folder file it reads, the
+    /// checksum of the pipeline's input) and outputs that are still as it left them is up to
+    /// date and not run again, so an interrupted or failed run resumes where it stopped.
+    bool resume = true;
 };
 
 /// Runs the stages in order and returns the manifest (also written to runDir/manifest.json).
@@ -42,7 +48,13 @@ struct RunPipelineOptions {
 /// and the earlier stages' files stay. A skipped stage (skip_unless_label, or it reads a
 /// skipped stage's output) gets "skipped": the reason, and a `<stage>.json` that says so; its
 /// earlier output and log are removed. A stage run without an optional input lists it in
-/// "dropped_inputs". Throws Error for problems found before any stage runs.
+/// "dropped_inputs". A stage that is up to date (RunPipelineOptions::resume) gets "rerun": false
+/// and "up_to_date": true. A stage's `<stage>.json` is removed before it runs, so a stage
+/// that fails or is interrupted is never taken for done. When a stage comes back with
+/// StageRun::interruptedBy, the run stops there: the manifest then has "interrupted"
+/// {signal, stage, stage_finished} (and the stage "interrupted": the signal when it did not
+/// finish). Stale temporary files of dead processes in the run folder are removed first.
+/// Throws Error for problems found before any stage runs.
 /// \p figures, when given, receives the report's figures (writeReportFigures): drawn on a
 /// thread of this process beside the last stage run when the figures do not read its output
 /// (TetGen, in the presets, leaves a core idle), else after the stages. A runner that forks

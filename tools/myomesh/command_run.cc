@@ -5,8 +5,15 @@
 // about 0.1 s a stage); once this process has started threads of its own (TBB workers would
 // not survive a fork) it execs a fresh myomesh instead. That is the case for the last stage,
 // beside which a thread draws the report's figures.
+//
+// Interruptions: the stage dies with `run` (PR_SET_PDEATHSIG, so even a SIGKILL of `run`
+// leaves no orphan writing into the folder); SIGINT, SIGTERM and SIGHUP that `run` receives
+// while a stage runs are passed on to the stage, whose handler removes its temporary files,
+// then `run` records the interrupted stage in the manifest and exits with 128 + the signal.
+// The same command afterwards resumes from the first stage that is not up to date.
 #include "commands.h"
 
+#include "core/atomic_output.h"
 #include "core/error.h"
 #include "core/progress.h"
 #include "pipeline/pipeline_config.h"
@@ -21,7 +28,9 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <signal.h>
 #include <sstream>
+#include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -89,9 +98,13 @@ StageRun runChild(const std::vector<std::string>& argv, const std::string& logPa
     std::cerr.flush();
     std::fflush(nullptr);
     const auto start = std::chrono::steady_clock::now();
+    const pid_t parent = getpid();
     const pid_t pid = fork();
     if (pid < 0) throw Error("run", std::string("cannot start a stage: ") + std::strerror(errno));
     if (pid == 0) {
+        // Dies with `run` (the setting survives the exec); `run` may be gone already.
+        prctl(PR_SET_PDEATHSIG, SIGTERM);
+        if (getppid() != parent) _exit(128 + SIGTERM);
         const int log = open(logPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
         const int out = open(stdoutPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
         if (log < 0 || out < 0) _exit(127);
@@ -110,9 +123,21 @@ StageRun runChild(const std::vector<std::string>& argv, const std::string& logPa
         execv("/proc/self/exe", cargv.data());
         _exit(127);
     }
+    forwardSignalsTo(pid);
     int status = 0;
     struct rusage usage {};
-    if (wait4(pid, &status, 0, &usage) < 0) throw Error("run", std::string("lost a stage: ") + std::strerror(errno));
+    // Wait for the stage's end without reaping it, so that the pid the handler signals is
+    // still the stage's; then stop forwarding and reap it.
+    siginfo_t info {};
+    while (waitid(P_PID, id_t(pid), &info, WEXITED | WNOWAIT) < 0 && errno == EINTR) {
+    }
+    forwardSignalsTo(0);
+    pid_t waited;
+    while ((waited = wait4(pid, &status, 0, &usage)) < 0 && errno == EINTR) {
+    }
+    const int waitError = errno;
+    run.interruptedBy = interruptingSignal();
+    if (waited < 0) throw Error("run", std::string("lost a stage: ") + std::strerror(waitError));
     run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     run.peakMemoryMiB = double(usage.ru_maxrss) / 1024.0;
     const auto secondsOf = [](const timeval& t) { return double(t.tv_sec) + 1e-6 * double(t.tv_usec); };
@@ -174,9 +199,28 @@ void runRun(const RunArgs& a, const CommonFlags& flags)
     };
     std::vector<ReportFigure> figures;
     nlohmann::json manifest = runPipeline(config, options, runner, &figures);
+    if (manifest.contains("interrupted")) {
+        // The manifest says where the run stopped; the same command resumes there.
+        if (!isQuiet())
+            std::cerr << "myomesh: run: interrupted in stage " << manifest["interrupted"]["stage"].get<std::string>()
+                      << "; the same command resumes from there\n";
+        throw Interrupted(manifest["interrupted"]["signal_number"].get<int>());
+    }
     manifest["key_numbers"] = pipelineKeyNumbers(manifest, dir);
-    writeJsonFile(dir + "/manifest.json", manifest);
-    const std::string report = writePipelineReport(manifest, dir, &figures);
+    try {
+        writeJsonFile(dir + "/manifest.json", manifest);
+    } catch (const Error&) {
+        // runPipeline's manifest (naming the failed stage) stays; that stage's error is reported.
+        if (!manifest.contains("failed_stage")) throw;
+    }
+    std::string report;
+    try {
+        report = writePipelineReport(manifest, dir, &figures);
+    } catch (const Error& e) {
+        // After a failed stage that stage's error is the one to report.
+        if (!manifest.contains("failed_stage")) throw;
+        report = "not written: " + std::string(e.what());
+    }
     if (manifest.contains("failed_stage")) {
         const nlohmann::json& f = manifest["failed_stage"];
         throw Error("stage " + f["name"].get<std::string>(),
@@ -205,7 +249,7 @@ Command addRunCommand(CLI::App& app, CommonFlags& flags)
     sub->add_option("--preset", a->preset, "em-dyad (sections 3.1, 4.1-4.2) or lm-network (3.2, 4.3)")
         ->check(CLI::IsMember({"em-dyad", "lm-network"}));
     sub->add_option("--stage", a->stages, "Rerun only these stages from the files in the run folder")->delimiter(',');
-    sub->add_option("--from", a->from, "Rerun from this stage on");
+    sub->add_option("--from", a->from, "Rerun from this stage on (without --stage or --from, stages that are up to date are not rerun)");
     sub->add_option("--set", a->set, "Change a stage's option: STAGE.OPTION=VALUE (repeatable; VALUE null removes it)");
     sub->add_option("--voxel-size", a->voxelSize, "Voxel size of the input in nm, X,Y,Z or one value (for files that do not store it)")
         ->delimiter(',')->expected(1, 3);
