@@ -1,5 +1,9 @@
 #include "core/volume.h"
 
+#include "core/error.h"
+
+#include <cmath>
+#include <cstdio>
 #include <mutex>
 
 namespace myomesh {
@@ -16,6 +20,28 @@ openvdb::math::Transform::Ptr makeTransformNm(const openvdb::Vec3d& voxelSizeNm,
     m.setToScale(voxelSizeNm);
     m.setTranslation(originNm);
     return openvdb::math::Transform::createLinearTransform(m);
+}
+
+namespace {
+std::string shortNumber(double v)
+{
+    char buffer[32];
+    std::snprintf(buffer, sizeof buffer, "%.6g", v);
+    return buffer;
+}
+} // namespace
+
+void checkTransformNm(const std::string& subject, const openvdb::Vec3d& voxelSizeNm, const openvdb::Vec3d& originNm)
+{
+    for (int a = 0; a < 3; ++a) {
+        const double v = voxelSizeNm[a];
+        if (!(v >= kMinVoxelSizeNm && v <= kMaxVoxelSizeNm))
+            throw Error(subject, std::string("voxel size along ") + "xyz"[a] + " is " + shortNumber(v) +
+                                     " nm (expected a finite size in [1e-4, 1e9] nm)");
+        if (!(std::fabs(originNm[a]) <= kMaxOriginNm))
+            throw Error(subject, std::string("origin along ") + "xyz"[a] + " is " + shortNumber(originNm[a]) +
+                                     " nm (expected a finite value within +-1e15 nm)");
+    }
 }
 
 openvdb::Vec3d voxelSizeNm(const openvdb::GridBase& grid)

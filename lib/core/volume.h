@@ -42,6 +42,18 @@ void initializeOpenVdb();
 openvdb::math::Transform::Ptr makeTransformNm(const openvdb::Vec3d& voxelSizeNm,
                                               const openvdb::Vec3d& originNm = openvdb::Vec3d(0.0));
 
+/// The voxel sizes a volume may have: finite, in [kMinVoxelSizeNm, kMaxVoxelSizeNm] per axis.
+inline constexpr double kMinVoxelSizeNm = 1e-4, kMaxVoxelSizeNm = 1e9;
+/// Origins beyond this magnitude (1000 km) are taken as a corrupt header.
+inline constexpr double kMaxOriginNm = 1e15;
+
+/// Checks a voxel size and an origin read from a file or given as options before they
+/// become a transform (OpenVDB rejects singular ones with a message that names no file).
+/// \param subject  the file or option the values come from, named in the error
+/// \throws Error(subject, ...) for a non-finite or out-of-range voxel size or origin
+void checkTransformNm(const std::string& subject, const openvdb::Vec3d& voxelSizeNm,
+                      const openvdb::Vec3d& originNm = openvdb::Vec3d(0.0));
+
 /// Voxel size in nm along x, y, z of a volume's (linear, axis-aligned) transform.
 openvdb::Vec3d voxelSizeNm(const openvdb::GridBase& grid);
 /// World position in nm of index (0,0,0).

@@ -3,6 +3,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cstdint>
 #include <type_traits>
 
 namespace myomesh {
@@ -10,7 +11,11 @@ namespace myomesh {
 namespace {
 constexpr int kLeafDim = 8;
 
-int floorDiv(int a, int b) { return (a >= 0) ? a / b : -((-a + b - 1) / b); }
+int floorDiv(int a, int b)
+{
+    const std::int64_t x = a; // 64 bits: -INT_MIN does not overflow
+    return int(x >= 0 ? x / b : -((-x + b - 1) / b));
+}
 } // namespace
 
 template <typename GridT>
@@ -20,8 +25,16 @@ GridStreamBuilder<GridT>::GridStreamBuilder(const StreamLayout& layout, const Ac
     , active_(active)
     , mask_(std::move(mask))
     , grid_(GridT::create(background))
-    , slab_(new ValueT[std::size_t(layout.columns) * std::size_t(layout.rows) * kLeafDim])
 {
+}
+
+template <typename GridT>
+int GridStreamBuilder<GridT>::leafBoundaryAfter(int fileAxis, int index) const
+{
+    const int counts[3] = {layout_.columns, layout_.rows, layout_.sections};
+    const int start = layout_.start[fileAxis];
+    const int next = (floorDiv(start + index, kLeafDim) + 1) * kLeafDim - start;
+    return std::min(next, counts[fileAxis]);
 }
 
 template <typename GridT>
@@ -41,6 +54,7 @@ template <typename GridT>
 void GridStreamBuilder<GridT>::addSection(const ValueT* values)
 {
     const std::size_t sectionSize = std::size_t(layout_.columns) * std::size_t(layout_.rows);
+    if (!slab_) slab_.reset(new ValueT[sectionSize * std::size_t(std::min(kLeafDim, layout_.sections))]);
     if (slabCount_ == 0) slabFirst_ = sectionsAdded_;
     std::copy(values, values + sectionSize, slab_.get() + std::size_t(slabCount_) * sectionSize);
     ++slabCount_;
@@ -53,11 +67,26 @@ void GridStreamBuilder<GridT>::addSection(const ValueT* values)
 template <typename GridT>
 void GridStreamBuilder<GridT>::flush()
 {
+    addLeaves(slab_.get(), slabFirst_, slabCount_, 0, layout_.rows);
+    slabCount_ = 0;
+}
+
+template <typename GridT>
+void GridStreamBuilder<GridT>::addBand(int firstSection, int sectionCount, int firstRow, int rowCount,
+                                       const ValueT* values)
+{
+    addLeaves(values, firstSection, sectionCount, firstRow, rowCount);
+}
+
+template <typename GridT>
+void GridStreamBuilder<GridT>::addLeaves(const ValueT* slab, int firstSection, int slabCount, int firstRow,
+                                         int bandRows)
+{
     using LeafT = typename GridT::TreeType::LeafNodeType;
-    const int nc = layout_.columns, nr = layout_.rows;
-    const int c0 = layout_.start[0], r0 = layout_.start[1];
-    const int s0 = layout_.start[2] + slabFirst_;
-    // Leaf blocks along columns and rows that this slab touches.
+    const int nc = layout_.columns, nr = bandRows;
+    const int c0 = layout_.start[0], r0 = layout_.start[1] + firstRow;
+    const int s0 = layout_.start[2] + firstSection;
+    // Leaf blocks along columns and rows that this band touches.
     const int bc0 = floorDiv(c0, kLeafDim), bc1 = floorDiv(c0 + nc - 1, kLeafDim);
     const int br0 = floorDiv(r0, kLeafDim), br1 = floorDiv(r0 + nr - 1, kLeafDim);
     const int bs = floorDiv(s0, kLeafDim);
@@ -87,11 +116,11 @@ void GridStreamBuilder<GridT>::flush()
             if constexpr (!std::is_same_v<ValueT, bool>) values = leaf->buffer().data();
             auto& activeMask = leaf->getValueMask();
             bool any = false;
-            for (int ls = 0; ls < slabCount_; ++ls) {
+            for (int ls = 0; ls < slabCount; ++ls) {
                 const int s = s0 + ls;
                 const openvdb::Index secOffset = openvdb::Index(s & (kLeafDim - 1)) * secStride;
                 for (int row = rowBegin; row < rowEnd; ++row) {
-                    const ValueT* line = slab_.get() + std::size_t(ls) * sectionSize + std::size_t(row - r0) * std::size_t(nc);
+                    const ValueT* line = slab + std::size_t(ls) * sectionSize + std::size_t(row - r0) * std::size_t(nc);
                     const openvdb::Index rowOffset = secOffset + openvdb::Index(row & (kLeafDim - 1)) * rowStride;
                     for (int col = colBegin; col < colEnd; ++col) {
                         const ValueT v = line[col - c0];
@@ -116,7 +145,6 @@ void GridStreamBuilder<GridT>::flush()
     });
     for (LeafT* leaf : leaves)
         if (leaf) grid_->tree().addLeaf(leaf);
-    slabCount_ = 0;
 }
 
 template <typename GridT>

@@ -33,8 +33,24 @@ public:
     GridStreamBuilder(const StreamLayout& layout, const ActiveRange& active, ValueT background,
                       openvdb::BoolGrid::ConstPtr mask = nullptr);
 
-    /// Adds the next section: columns * rows values, columns fastest.
+    /// Adds the next section: columns * rows values, columns fastest. Buffers up to 8
+    /// sections (at most the file's count).
     void addSection(const ValueT* values);
+
+    /// Adds a band of rows of up to 8 sections at once, without buffering, for readers that
+    /// can seek (a huge section is then never held whole).
+    /// \param firstSection, sectionCount  file sections [first, first + count): within one
+    ///        leaf depth, i.e. from one leafBoundaryAfter() of the section axis to the next
+    /// \param firstRow, rowCount  file rows [first, first + count), from one row leaf
+    ///        boundary to another (or the file's ends)
+    /// \param values  sectionCount * rowCount * columns values: columns fastest, then rows,
+    ///        then sections
+    /// Bands and addSection() are not mixed in one file.
+    void addBand(int firstSection, int sectionCount, int firstRow, int rowCount, const ValueT* values);
+
+    /// The smallest file index after \p index (0-based) at which a leaf node begins along
+    /// the file axis \p fileAxis (0 columns, 1 rows, 2 sections), or the axis's count.
+    int leafBoundaryAfter(int fileAxis, int index) const;
 
     /// The finished grid (identity transform; the reader sets it and the metadata).
     typename GridT::Ptr finish();
@@ -44,12 +60,13 @@ public:
 
 private:
     void flush();
+    void addLeaves(const ValueT* values, int firstSection, int sectionCount, int firstRow, int rowCount);
 
     StreamLayout layout_;
     ActiveRange active_;
     openvdb::BoolGrid::ConstPtr mask_;
     typename GridT::Ptr grid_;
-    std::unique_ptr<ValueT[]> slab_; // up to 8 sections
+    std::unique_ptr<ValueT[]> slab_; // up to 8 sections (addSection only)
     int sectionsAdded_ = 0;
     int slabFirst_ = 0;  // section index (0-based) of slab_[0]
     int slabCount_ = 0;

@@ -80,6 +80,21 @@ SampleType MrcHeader::sampleType() const
     throw std::invalid_argument("unsupported MRC mode " + std::to_string(mode));
 }
 
+/// Index coordinates OpenVDB can hold with room for leaf arithmetic: the first and last
+/// index along each axis within +-2^30.
+void checkIndexRange(const std::string& path, const MrcHeader& m)
+{
+    constexpr std::int64_t kLimit = std::int64_t(1) << 30;
+    const int starts[3] = {m.nxstart, m.nystart, m.nzstart}, counts[3] = {m.nx, m.ny, m.nz};
+    const char* names[3] = {"nxstart", "nystart", "nzstart"};
+    for (int a = 0; a < 3; ++a) {
+        const std::int64_t first = starts[a], last = first + std::int64_t(counts[a]) - 1;
+        if (first < -kLimit || last > kLimit)
+            throw Error(path, std::string("bad MRC header: ") + names[a] + " = " + std::to_string(first) + " with " +
+                                  std::to_string(counts[a]) + " samples puts indices outside +-2^30");
+    }
+}
+
 MrcHeader readMrcHeader(const std::string& path)
 {
     FilePtr f = openForReading(path);
@@ -144,9 +159,19 @@ MrcHeader readMrcHeader(const std::string& path)
                                   std::to_string(m.mapr) + ", " + std::to_string(m.maps) + " is not a permutation of 1, 2, 3");
     }
     if (m.nsymbt < 0) throw Error(path, "bad MRC header: negative extended header size " + std::to_string(m.nsymbt));
+    checkIndexRange(path, m);
+    for (int a = 0; a < 3; ++a)
+        if (!std::isfinite(m.origin[a]))
+            throw Error(path, std::string("bad MRC header: origin ") + "xyz"[a] + " is not a finite number");
 
-    const std::uint64_t dataBytes = std::uint64_t(m.nx) * std::uint64_t(m.ny) * std::uint64_t(m.nz) * sampleBytes(m.sampleType());
-    const std::uint64_t need = kHeaderBytes + std::uint64_t(m.nsymbt) + dataBytes;
+    // Checked products: three positive int32 counts and a sample size overflow 64 bits.
+    std::uint64_t dataBytes = 0, need = 0;
+    if (__builtin_mul_overflow(std::uint64_t(m.nx), std::uint64_t(m.ny), &dataBytes) ||
+        __builtin_mul_overflow(dataBytes, std::uint64_t(m.nz), &dataBytes) ||
+        __builtin_mul_overflow(dataBytes, std::uint64_t(sampleBytes(m.sampleType())), &dataBytes) ||
+        __builtin_add_overflow(dataBytes, kHeaderBytes + std::uint64_t(m.nsymbt), &need))
+        throw Error(path, "bad MRC header: dims " + std::to_string(m.nx) + " x " + std::to_string(m.ny) + " x " +
+                              std::to_string(m.nz) + " overflow any file size");
     const std::uint64_t have = fileSize(f.get());
     if (have < need)
         throw Error(path, "truncated: header says " + std::to_string(m.nx) + " x " + std::to_string(m.ny) + " x " +
@@ -162,9 +187,6 @@ VolumePtr readMrcAs(const std::string& path, const MrcHeader& m, const ReadOptio
 {
     using ValueT = typename GridT::ValueType;
     FilePtr f = openForReading(path);
-    if (std::fseek(f.get(), long(kHeaderBytes + std::size_t(m.nsymbt)), SEEK_SET) != 0)
-        throw Error(path, "cannot seek past the extended header");
-
     StreamLayout layout;
     layout.columns = m.nx;
     layout.rows = m.ny;
@@ -177,32 +199,59 @@ VolumePtr readMrcAs(const std::string& path, const MrcHeader& m, const ReadOptio
 
     const SampleType type = m.sampleType();
     const bool swap = (m.littleEndian != hostIsLittleEndian());
-    const std::size_t sectionSamples = std::size_t(m.nx) * std::size_t(m.ny);
-    std::vector<unsigned char> bytes(sectionSamples * sampleBytes(type));
-    std::unique_ptr<ValueT[]> values(new ValueT[sectionSamples]);
+    const std::size_t rowSamples = std::size_t(m.nx), rowBytes = rowSamples * sampleBytes(type);
+    const std::uint64_t dataStart = kHeaderBytes + std::uint64_t(m.nsymbt);
+    // Slabs of sections one leaf deep, read in bands of rows one or more leaves high: the
+    // memory held is bounded (kBandBytes, or one 8 x 8-row band of a huge section), whatever
+    // the sections' shape. A map whose slab fits is read in file order, band = slab.
+    constexpr std::size_t kBandBytes = std::size_t(64) << 20;
+    std::vector<unsigned char> bytes;
+    std::unique_ptr<ValueT[]> values; // not std::vector: vector<bool> has no data()
+    std::size_t valuesCapacity = 0;
+    std::vector<std::size_t> firstBad;
     Progress progress("reading " + path, std::size_t(m.nz));
-    for (int s = 0; s < m.nz; ++s) {
-        if (std::fread(bytes.data(), 1, bytes.size(), f.get()) != bytes.size())
-            throw Error(path, "truncated: section " + std::to_string(s) + " could not be read");
-        // Decode in parallel by row blocks; find the first non-finite sample for the message.
-        const std::size_t rowSamples = std::size_t(m.nx);
-        std::vector<std::size_t> firstBad(std::size_t(m.ny), rowSamples);
-        tbb::parallel_for(tbb::blocked_range<int>(0, m.ny, 16), [&](const tbb::blocked_range<int>& r) {
-            for (int row = r.begin(); row != r.end(); ++row) {
-                const std::size_t off = std::size_t(row) * rowSamples;
-                firstBad[std::size_t(row)] =
-                    decodeSamples(bytes.data() + off * sampleBytes(type), type, swap, rowSamples, values.get() + off);
+    for (int s0 = 0; s0 < m.nz;) {
+        const int s1 = builder.leafBoundaryAfter(2, s0), slabSections = s1 - s0;
+        for (int r0 = 0; r0 < m.ny;) {
+            int r1 = builder.leafBoundaryAfter(1, r0);
+            while (r1 < m.ny) {
+                const int next = builder.leafBoundaryAfter(1, r1);
+                if (std::size_t(next - r0) * std::size_t(slabSections) * rowBytes > kBandBytes) break;
+                r1 = next;
             }
-        });
-        for (int row = 0; row < m.ny; ++row) {
-            if (firstBad[std::size_t(row)] == rowSamples) continue;
-            int c = int(firstBad[std::size_t(row)]);
-            throw Error(path, "non-finite value (NaN or Inf) at column " + std::to_string(c) + ", row " +
-                                  std::to_string(row) + ", section " + std::to_string(s) +
-                                  " (myomesh rejects NaN and Inf; replace them before reading)");
+            const std::size_t bandRows = std::size_t(r1 - r0), bandSamples = bandRows * rowSamples;
+            bytes.resize(bandSamples * sampleBytes(type) * std::size_t(slabSections));
+            if (valuesCapacity < bandSamples * std::size_t(slabSections)) {
+                valuesCapacity = bandSamples * std::size_t(slabSections);
+                values.reset(new ValueT[valuesCapacity]);
+            }
+            for (int s = s0; s < s1; ++s) {
+                const std::uint64_t offset = dataStart + (std::uint64_t(s) * std::uint64_t(m.ny) + std::uint64_t(r0)) * rowBytes;
+                unsigned char* band = bytes.data() + std::size_t(s - s0) * bandRows * rowBytes;
+                if (fseeko(f.get(), off_t(offset), SEEK_SET) != 0 ||
+                    std::fread(band, 1, bandRows * rowBytes, f.get()) != bandRows * rowBytes)
+                    throw Error(path, "truncated: section " + std::to_string(s) + " could not be read");
+            }
+            // Decode in parallel by rows; the first non-finite sample is named in the message.
+            const std::size_t rows = bandRows * std::size_t(slabSections);
+            firstBad.assign(rows, rowSamples);
+            tbb::parallel_for(tbb::blocked_range<std::size_t>(0, rows, 16), [&](const tbb::blocked_range<std::size_t>& r) {
+                for (std::size_t row = r.begin(); row != r.end(); ++row)
+                    firstBad[row] = decodeSamples(bytes.data() + row * rowBytes, type, swap, rowSamples,
+                                                  values.get() + row * rowSamples);
+            });
+            for (std::size_t row = 0; row < rows; ++row) {
+                if (firstBad[row] == rowSamples) continue;
+                throw Error(path, "non-finite value (NaN or Inf) at column " + std::to_string(firstBad[row]) +
+                                      ", row " + std::to_string(std::size_t(r0) + row % bandRows) + ", section " +
+                                      std::to_string(std::size_t(s0) + row / bandRows) +
+                                      " (myomesh rejects NaN and Inf; replace them before reading)");
+            }
+            builder.addBand(s0, slabSections, r0, r1 - r0, values.get());
+            r0 = r1;
         }
-        builder.addSection(values.get());
-        progress.advance();
+        progress.advance(std::size_t(slabSections));
+        s0 = s1;
     }
     typename GridT::Ptr grid = builder.finish();
 
@@ -216,6 +265,7 @@ VolumePtr readMrcAs(const std::string& path, const MrcHeader& m, const ReadOptio
     if (options.voxelSizeNm) voxel = *options.voxelSizeNm;
     else if (!known) note(path + ": the header gives no voxel size (cella/mx); using 1 nm, set it with --voxel-size");
     const openvdb::Vec3d origin(m.origin[0] / 10.0, m.origin[1] / 10.0, m.origin[2] / 10.0);
+    checkTransformNm(path, voxel, origin);
     grid->setTransform(makeTransformNm(voxel, origin));
     recordSource(*grid, path, options.modality, type);
     if (!m.labels.empty()) {

@@ -220,6 +220,7 @@ VolumePtr readRaw(const std::string& path, const ReadOptions& options)
         note(path + ": voxel size unknown; using 1 nm; set it with --voxel-size");
     }
     const openvdb::Vec3d origin = (side && side->originNm) ? *side->originNm : openvdb::Vec3d(0.0);
+    checkTransformNm(path, voxel, origin);
     grid->setTransform(makeTransformNm(voxel, origin));
     recordSource(*grid, path, options.modality, layout.type);
     grid->insertMeta("voxel_size_source", openvdb::StringMetadata(source));

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <type_traits>
 
 namespace myomesh {
@@ -118,6 +119,18 @@ inline S loadSample(const unsigned char* p, bool swap)
     return s;
 }
 
+/// Whether floating-point sample \p s converts to T without undefined behaviour: finite,
+/// and within T's range when T is narrower (float from double, int32 from a float).
+template <typename T, typename S>
+inline bool representable(S s)
+{
+    if (!std::isfinite(s)) return false;
+    if constexpr (std::is_same_v<T, bool>) return true;
+    else if constexpr (std::is_integral_v<T>)
+        return s > double(std::numeric_limits<T>::min()) - 1.0 && s < double(std::numeric_limits<T>::max()) + 1.0;
+    else return double(s) >= -double(std::numeric_limits<T>::max()) && double(s) <= double(std::numeric_limits<T>::max());
+}
+
 template <typename T, typename S>
 std::size_t decodeAs(const unsigned char* bytes, bool swap, std::size_t count, T* out)
 {
@@ -125,7 +138,11 @@ std::size_t decodeAs(const unsigned char* bytes, bool swap, std::size_t count, T
     for (std::size_t i = 0; i < count; ++i) {
         const S s = loadSample<S>(bytes + i * sizeof(S), swap);
         if constexpr (std::is_floating_point_v<S>) {
-            if (!std::isfinite(s) && firstBad == count) firstBad = i;
+            if (!representable<T>(s)) {
+                if (firstBad == count) firstBad = i;
+                out[i] = T(0);
+                continue;
+            }
         }
         if constexpr (std::is_same_v<T, bool>) out[i] = (s != S(0));
         else out[i] = static_cast<T>(s);
@@ -151,7 +168,11 @@ std::size_t decodeSamples(const unsigned char* bytes, SampleType type, bool swap
         std::size_t firstBad = count;
         for (std::size_t i = 0; i < count; ++i) {
             const float f = halfToFloat(loadSample<std::uint16_t>(bytes + 2 * i, swap));
-            if (!std::isfinite(f) && firstBad == count) firstBad = i;
+            if (!representable<T>(f)) {
+                if (firstBad == count) firstBad = i;
+                out[i] = T(0);
+                continue;
+            }
             if constexpr (std::is_same_v<T, bool>) out[i] = (f != 0.0f);
             else out[i] = static_cast<T>(f);
         }

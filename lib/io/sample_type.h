@@ -20,8 +20,9 @@ bool isFloatSample(SampleType t);
 bool hostIsLittleEndian();
 
 /// Decodes \p count samples of type \p type from \p bytes (byte-swapped when \p swap)
-/// into \p out. Returns the index of the first non-finite sample, or count when all
-/// are finite (integers always are).
+/// into \p out. Returns the index of the first sample that T cannot hold (NaN, Inf, or
+/// a float beyond T's range; written as 0), or count when all are representable
+/// (integer samples always are).
 template <typename T>
 std::size_t decodeSamples(const unsigned char* bytes, SampleType type, bool swap, std::size_t count, T* out);
 

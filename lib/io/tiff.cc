@@ -320,8 +320,26 @@ PageInfo readPageInfo(TIFF* tif, const std::string& path, tdir_t page)
     return info;
 }
 
+/// No libtiff codec expands data by more than this factor (LZW's 12-bit codes at most 4096
+/// bytes each; deflate about 1032); a page that would is corrupt.
+constexpr std::uint64_t kMaxExpansion = 4096;
+
+/// Throws unless page \p page's samples can come from a file of \p fileBytes bytes: checked
+/// before the page's buffer is allocated, so a 335-byte file cannot ask for 700 MB.
+void checkPageFitsFile(const std::string& path, tdir_t page, const PageInfo& info, std::uint64_t fileBytes)
+{
+    // long double: width * height * 4 can pass 2^64.
+    const long double pageBytes = (long double)info.width * info.height * sampleBytes(info.type);
+    const long double limit = (long double)fileBytes * (info.compression == COMPRESSION_NONE ? 1 : kMaxExpansion);
+    if (pageBytes > limit)
+        throw Error(path, "truncated or corrupt TIFF: " + pageName(page) + " is " + std::to_string(info.width) +
+                              " x " + std::to_string(info.height) + " samples of " +
+                              std::to_string(sampleBytes(info.type)) + " bytes, more than the file's " + std::to_string(fileBytes) + " bytes can hold");
+}
+
 /// Reads one page's samples (host byte order) into \p bytes (width * height * sample bytes).
-void readPageSamples(TIFF* tif, const std::string& path, tdir_t page, const PageInfo& info, unsigned char* bytes)
+void readPageSamples(TIFF* tif, const std::string& path, tdir_t page, const PageInfo& info, std::uint64_t fileBytes,
+                     unsigned char* bytes)
 {
     const std::size_t sampleSize = sampleBytes(info.type);
     const std::size_t rowBytes = std::size_t(info.width) * sampleSize;
@@ -354,6 +372,10 @@ void readPageSamples(TIFF* tif, const std::string& path, tdir_t page, const Page
         const tmsize_t tileSize = TIFFTileSize(tif);
         const tmsize_t expected = tmsize_t(tileWidth) * tmsize_t(tileHeight) * tmsize_t(sampleSize);
         if (tileSize < expected) throw Error(path, where + " is corrupt: tile size " + std::to_string(tileSize));
+        if ((long double)tileSize > (long double)fileBytes * kMaxExpansion)
+            throw Error(path, where + " is corrupt: tiles of " + std::to_string(tileWidth) + " x " +
+                                  std::to_string(tileHeight) + " samples in a file of " + std::to_string(fileBytes) +
+                                  " bytes");
         std::vector<unsigned char> tile(static_cast<std::size_t>(tileSize));
         for (std::uint32_t y = 0; y < info.height; y += tileHeight) {
             for (std::uint32_t x = 0; x < info.width; x += tileWidth) {
@@ -408,6 +430,10 @@ typename GridT::Ptr readPages(TIFF* tif, const std::string& path, const ReadOpti
     GridStreamBuilder<GridT> builder(layout, options.active, ValueT(0), options.mask);
     const std::size_t sampleSize = sampleBytes(first.type);
     const std::size_t count = std::size_t(first.width) * first.height;
+    std::error_code ec;
+    const std::uint64_t fileBytes = fs::file_size(path, ec);
+    if (ec) throw Error(path, "cannot read: " + ec.message());
+    if (!contiguous) checkPageFitsFile(path, 0, first, fileBytes);
     std::vector<unsigned char> bytes(count * sampleSize);
     std::unique_ptr<ValueT[]> values(new ValueT[count]);
     const bool swapContiguous = contiguous && TIFFIsByteSwapped(tif);
@@ -433,9 +459,10 @@ typename GridT::Ptr readPages(TIFF* tif, const std::string& path, const ReadOpti
                 if (info.type != first.type)
                     throw Error(path, pageName(page) + " has " + sampleTypeName(info.type) + " samples but page 1 has " +
                                           sampleTypeName(first.type) + ": all pages must have the same sample type");
-                readPageSamples(tif, path, page, info, bytes.data());
+                checkPageFitsFile(path, page, info, fileBytes);
+                readPageSamples(tif, path, page, info, fileBytes, bytes.data());
             } else {
-                readPageSamples(tif, path, page, first, bytes.data());
+                readPageSamples(tif, path, page, first, fileBytes, bytes.data());
             }
         }
         decodePage<ValueT>(path, bytes.data(), first.type, swapContiguous, first.width, first.height, int(page),
@@ -492,8 +519,11 @@ VolumePtr readTiff(const std::string& path, const ReadOptions& options)
                                       "in Fiji first; if the frames are really z sections, fix it with "
                                       "Image > Properties)");
         }
-        if (const auto v = parseNumber(imageJValue(description, "images").value_or("")); v && *v >= 1)
+        if (const auto v = parseNumber(imageJValue(description, "images").value_or("")); v && *v >= 1) {
+            if (*v > double(std::numeric_limits<int>::max()))
+                throw Error(path, "corrupt ImageJ description: images=" + formatNumber(*v) + " is beyond any stack");
             imagejImages = std::uint64_t(*v);
+        }
     }
 
     tiffMessage.clear();
@@ -515,7 +545,7 @@ VolumePtr readTiff(const std::string& path, const ReadOptions& options)
         if (first.tiled || first.compression != COMPRESSION_NONE)
             throw Error(path, "ImageJ stack of " + std::to_string(imagejImages) +
                                   " images has a single compressed or tiled page, which is not supported");
-        const std::uint64_t pageBytes = std::uint64_t(first.width) * first.height * sampleBytes(first.type);
+        const long double pageBytes = (long double)first.width * first.height * sampleBytes(first.type);
         const std::uint32_t strips = TIFFNumberOfStrips(tif.get());
         std::uint64_t* offsets = nullptr;
         std::uint64_t* counts = nullptr;
@@ -530,11 +560,13 @@ VolumePtr readTiff(const std::string& path, const ReadOptions& options)
             total += counts[s];
         }
         contiguousOffset = offsets[0];
-        const std::uint64_t need = contiguousOffset + imagejImages * pageBytes;
+        const long double need = (long double)contiguousOffset + (long double)imagejImages * (long double)pageBytes;
         const std::uint64_t have = fs::file_size(path, ec);
-        if (ec || have < need)
-            throw Error(path, "truncated: ImageJ stack of " + std::to_string(imagejImages) + " images needs " +
-                                  std::to_string(need) + " bytes, file has " + std::to_string(have));
+        if (ec || (long double)have < need)
+            throw Error(path, "truncated: ImageJ stack of " + std::to_string(imagejImages) + " images of " +
+                                  std::to_string(first.width) + " x " + std::to_string(first.height) +
+                                  " samples after offset " + std::to_string(contiguousOffset) + ", file has " +
+                                  std::to_string(have) + " bytes");
         if (imagejImages > std::uint64_t(std::numeric_limits<int>::max())) throw Error(path, "too many images");
         contiguous.reset(std::fopen(path.c_str(), "rb"));
         if (!contiguous) throw Error(path, "cannot open: " + systemErrorMessage(errno));
@@ -573,6 +605,7 @@ VolumePtr readTiff(const std::string& path, const ReadOptions& options)
                         "set it with --voxel-size");
         }
     }
+    checkTransformNm(path, voxel);
     grid->setTransform(makeTransformNm(voxel));
     recordSource(*grid, path, options.modality, first.type);
     grid->insertMeta("voxel_size_source", openvdb::StringMetadata(source));
@@ -731,7 +764,9 @@ void writeTiffTyped(const GridT& grid, const std::string& path, const WriteOptio
     default: throw Error(path, "unsupported TIFF sample type " + sampleTypeName(type));
     }
     tiffMessage.clear();
-    tif.reset(); // TIFFClose flushes
+    // TIFFClose flushes but cannot report a failure: flush first, checked.
+    if (TIFFFlush(tif.get()) != 1) throw Error(path, "cannot write: " + takeTiffMessage());
+    tif.reset();
     if (!tiffMessage.empty()) throw Error(path, "cannot write: " + takeTiffMessage());
     output.commit();
 }

@@ -3,7 +3,8 @@
 // peak memory (max RSS) against the dense size. A second pass reads with background
 // inactive (--inactive-below), the sparse policy a cell-wide stack uses.
 //
-// Usage: bench_read_mrc [FILE.mrc] [SIZE_MIB=1024]   (the file is generated if missing)
+// Usage: bench_read_mrc [FILE.mrc] [SIZE_MIB=1024] [sections|single]   (the file is generated
+// if missing: 1024 x 512 sections, or one square section)
 #include "core/progress.h"
 #include "io/mrc.h"
 
@@ -52,7 +53,8 @@ void generate(const std::string& path, int nx, int ny, int nz)
             for (int i = 0; i < nx; ++i) {
                 state = state * 6364136223846793005ULL + 1442695040888963407ULL;
                 const double noise = double(state >> 40) / double(1ULL << 24) - 0.5;
-                const double dx = (i - nx / 2.0) / (0.35 * nx), dy = (j - ny / 2.0) / (0.35 * ny), dz = (k - nz / 2.0) / (0.35 * nz);
+                const double dx = (i - nx / 2.0) / (0.35 * nx), dy = (j - ny / 2.0) / (0.35 * ny),
+                             dz = nz > 1 ? (k - nz / 2.0) / (0.35 * nz) : 0.0;
                 const double inside = dx * dx + dy * dy + dz * dz < 1.0 ? 1.0 : 0.0;
                 slice[std::size_t(j) * nx + i] = float(inside + 0.2 * noise);
             }
@@ -67,8 +69,13 @@ int main(int argc, char** argv)
 {
     const std::string path = argc > 1 ? argv[1] : "/tmp/myomesh-bench-1GiB.mrc";
     const double mib = argc > 2 ? std::atof(argv[2]) : 1024.0;
-    const int nx = 1024, ny = 512;
-    const int nz = std::max(1, int(std::lround(mib * 1024.0 * 1024.0 / (4.0 * nx * ny))));
+    // "sections": 1024 x 512 sections, as many as the size needs; "single": one square
+    // section of the whole size (the shape whose slab must stay bounded).
+    const std::string shape = argc > 3 ? argv[3] : "sections";
+    const bool single = shape == "single";
+    const int side = int(std::lround(std::sqrt(mib * 1024.0 * 1024.0 / 4.0)));
+    const int nx = single ? side : 1024, ny = single ? side : 512;
+    const int nz = single ? 1 : std::max(1, int(std::lround(mib * 1024.0 * 1024.0 / (4.0 * nx * ny))));
     if (!std::filesystem::exists(path)) {
         std::fprintf(stderr, "generating %s (%d x %d x %d float32)\n", path.c_str(), nx, ny, nz);
         generate(path, nx, ny, nz);
