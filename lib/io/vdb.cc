@@ -6,7 +6,9 @@
 #include <openvdb/io/File.h>
 #include <openvdb/tools/ValueTransformer.h>
 
+#include <cerrno>
 #include <filesystem>
+#include <fstream>
 
 namespace myomesh {
 
@@ -54,11 +56,100 @@ VolumePtr toMyomeshType(const openvdb::GridBase::Ptr& grid, const std::string& p
                           " (myomesh reads float, double, int32, int64, bool and mask grids)");
 }
 
+/// Reads the fields of a VDB file's layout, each checked against the file's length.
+class VdbLayoutReader {
+public:
+    VdbLayoutReader(const std::string& path, std::ifstream& in, std::uint64_t size) : path_(path), in_(in), size_(size) {}
+    template <typename T>
+    T value(const char* what)
+    {
+        T v{};
+        need(sizeof(T), what);
+        in_.read(reinterpret_cast<char*>(&v), sizeof(T));
+        return v;
+    }
+    /// A string (uint32 length, then the bytes) or a metadata value, skipped.
+    void skipSized(const char* what)
+    {
+        const auto n = value<std::uint32_t>(what);
+        need(n, what);
+        in_.seekg(std::streamoff(n), std::ios_base::cur);
+    }
+    void skip(std::uint64_t n, const char* what)
+    {
+        need(n, what);
+        in_.seekg(std::streamoff(n), std::ios_base::cur);
+    }
+    std::uint64_t position() { return std::uint64_t(in_.tellg()); }
+    void seek(std::uint64_t pos) { in_.seekg(std::streamoff(pos)); }
+    [[noreturn]] void corrupt(const std::string& what) const
+    {
+        throw Error(path_, "not a readable VDB file: corrupt: " + what);
+    }
+
+private:
+    void need(std::uint64_t n, const char* what)
+    {
+        const std::uint64_t here = std::uint64_t(in_.tellg());
+        if (!in_ || here > size_ || n > size_ - here)
+            corrupt(std::string(what) + " runs past the end of the file (" + std::to_string(size_) + " bytes)");
+    }
+    const std::string& path_;
+    std::ifstream& in_;
+    std::uint64_t size_;
+};
+
+/// Walks a VDB file's header, metadata and grid descriptors, checking that every length and
+/// offset lies within the file: OpenVDB trusts them, and one corrupted byte in an offset
+/// made it read for 86 s and allocate 4.3 GB before it failed. Files older than format 220
+/// or without grid offsets are left to OpenVDB.
+void checkVdbLayout(const std::string& path)
+{
+    std::error_code ec;
+    const std::uint64_t size = std::filesystem::file_size(path, ec);
+    if (ec) throw Error(path, "cannot open: " + ec.message());
+    std::ifstream in(path, std::ios_base::binary);
+    if (!in) throw Error(path, "cannot open: " + systemErrorMessage(errno));
+    VdbLayoutReader r(path, in, size);
+    if ((r.value<std::int64_t>("the header") & 0xffffffff) != openvdb::OPENVDB_MAGIC)
+        throw Error(path, "not a readable VDB file: no VDB magic number");
+    const auto version = r.value<std::uint32_t>("the header");
+    if (version < openvdb::OPENVDB_FILE_VERSION_SELECTIVE_COMPRESSION) return;
+    r.skip(8, "the header");                 // library major and minor version
+    if (r.value<char>("the header") == 0) return; // no grid offsets: a stream, read in order
+    r.skip(36, "the header");                // UUID
+    const auto metadataCount = r.value<std::int32_t>("the file metadata");
+    if (metadataCount < 0 || std::uint64_t(metadataCount) > size / 12) r.corrupt("bad file metadata count");
+    for (std::int32_t m = 0; m < metadataCount; ++m) {
+        r.skipSized("a metadata name");
+        r.skipSized("a metadata type");
+        r.skipSized("a metadata value");
+    }
+    const auto gridCount = r.value<std::int32_t>("the grid count");
+    if (gridCount < 0 || std::uint64_t(gridCount) > size / 32) r.corrupt("bad grid count " + std::to_string(gridCount));
+    for (std::int32_t g = 0; g < gridCount; ++g) {
+        r.skipSized("a grid name");
+        r.skipSized("a grid type");
+        r.skipSized("a grid's instance parent");
+        const std::uint64_t descriptorEnd = r.position() + 24;
+        const auto gridPos = r.value<std::int64_t>("a grid offset");
+        const auto blockPos = r.value<std::int64_t>("a grid offset");
+        const auto endPos = r.value<std::int64_t>("a grid offset");
+        if (gridPos < std::int64_t(descriptorEnd) || blockPos < gridPos || endPos < blockPos ||
+            std::uint64_t(endPos) > size)
+            r.corrupt("grid " + std::to_string(g) + " has offsets " + std::to_string(gridPos) + ", " +
+                      std::to_string(blockPos) + ", " + std::to_string(endPos) + " outside its place in the file's " +
+                      std::to_string(size) + " bytes");
+        r.seek(std::uint64_t(endPos));
+    }
+}
+
 openvdb::GridPtrVecPtr openAndReadAll(const std::string& path)
 {
     initializeOpenVdb();
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) throw Error(path, "cannot open: No such file or directory");
+    checkVdbLayout(path);
     try {
         openvdb::io::File file(path);
         file.open(false);
@@ -158,6 +249,17 @@ openvdb::GridBase::Ptr prepareForWrite(const openvdb::GridBase& grid, const Writ
     return copy;
 }
 
+/// openvdb::io::File::write does not check its stream, so a full disk gives a truncated file
+/// and no error. This archive writes the same seekable layout to a stream the caller owns
+/// and checks.
+class CheckedVdbArchive : public openvdb::io::Archive {
+public:
+    void writeSeekable(std::ostream& os, const openvdb::GridPtrVec& grids, const openvdb::MetaMap& meta) const
+    {
+        Archive::write(os, grids, /*seekable=*/true, meta);
+    }
+};
+
 } // namespace
 
 void writeVdbGrids(const std::vector<VolumeConstPtr>& grids, const std::string& path, const WriteOptions& options)
@@ -166,16 +268,18 @@ void writeVdbGrids(const std::vector<VolumeConstPtr>& grids, const std::string& 
     AtomicOutput output(path);
     openvdb::GridPtrVec out;
     for (const auto& g : grids) out.push_back(prepareForWrite(*g, options, path));
+    openvdb::MetaMap fileMeta;
+    fileMeta.insertMeta(meta::kVersion, openvdb::StringMetadata(options.provenance.version));
+    fileMeta.insertMeta(meta::kCommand, openvdb::StringMetadata(options.provenance.commandLine));
+    std::ofstream stream(output.temporaryPath(), std::ios_base::out | std::ios_base::binary);
+    if (!stream) throw Error(path, "cannot write: " + systemErrorMessage(errno));
     try {
-        openvdb::io::File file(output.temporaryPath());
-        openvdb::MetaMap fileMeta;
-        fileMeta.insertMeta(meta::kVersion, openvdb::StringMetadata(options.provenance.version));
-        fileMeta.insertMeta(meta::kCommand, openvdb::StringMetadata(options.provenance.commandLine));
-        file.write(out, fileMeta);
-        file.close();
+        CheckedVdbArchive().writeSeekable(stream, out, fileMeta);
     } catch (const std::exception& e) {
         throw Error(path, std::string("cannot write: ") + e.what());
     }
+    stream.close();
+    if (stream.fail()) throw Error(path, "cannot write: " + systemErrorMessage(errno));
     output.commit();
 }
 
