@@ -85,6 +85,15 @@ std::string readFileBytes(const std::string& path)
     return bytes;
 }
 
+/// Coordinates beyond this magnitude are rejected: the cubes a volume sums, and the squares
+/// of edge lengths, must stay finite in double precision.
+constexpr double kMaxCoordinate = 1e30;
+
+/// A coordinate a mesh can hold: finite and within +-kMaxCoordinate.
+inline bool usableCoordinate(double v) { return std::isfinite(v) && std::fabs(v) <= kMaxCoordinate; }
+
+const char* const kUnusableCoordinate = "non-finite coordinate, or one beyond +-1e30";
+
 /// Parses a whole token as a double (std::from_chars does not take a leading '+').
 bool parseDouble(std::string_view s, double& v)
 {
@@ -114,6 +123,16 @@ public:
 
     std::size_t line() const { return line_; }
     const char* position() const { return p_; }
+    std::size_t remaining() const { return std::size_t(end_ - p_); }
+
+    /// Fails unless \p count items of at least \p bytesEach bytes fit in the rest of the text:
+    /// checked before allocating for a count a header announces.
+    void requireRoom(std::uint64_t count, std::uint64_t bytesEach, const char* what)
+    {
+        if (count > (std::uint64_t(remaining()) + 1) / bytesEach)
+            fail("truncated: " + std::to_string(count) + " " + what + " announced, but only " +
+                 std::to_string(remaining()) + " bytes follow");
+    }
 
     [[noreturn]] void fail(const std::string& what) const
     {
@@ -195,7 +214,7 @@ public:
     double coordinate(bool lineMode)
     {
         const double v = number(lineMode ? lineWord() : word(), "coordinate");
-        if (!std::isfinite(v)) fail("non-finite coordinate");
+        if (!usableCoordinate(v)) fail(kUnusableCoordinate);
         return v;
     }
     long long integer(std::string_view token, const char* what)
@@ -273,16 +292,20 @@ TriangleMesh readOff(const std::string& path, const std::string& text)
         in.fail("bad counts " + std::to_string(nv) + " " + std::to_string(nf));
     in.skipLine();
 
+    // Reserved no further than the rest of the file can hold (a vertex line takes at least
+    // 6 bytes, "0 0 0\n", a face 8): a header's counts alone allocate nothing.
+    const std::size_t rest = in.remaining();
     TriangleMesh mesh;
-    mesh.vertices.resize(std::size_t(nv));
+    mesh.vertices.reserve(std::min<std::size_t>(std::size_t(nv), rest / 6 + 1));
     for (long long i = 0; i < nv; ++i) {
         if (!in.nextContentLine())
             in.fail("truncated: expected " + std::to_string(nv) + " vertices, found " + std::to_string(i));
-        Vec3& v = mesh.vertices[std::size_t(i)];
+        Vec3 v;
         for (int k = 0; k < 3; ++k) v[k] = in.coordinate(true);
+        mesh.vertices.push_back(v);
         in.skipLine();
     }
-    mesh.triangles.reserve(std::size_t(nf));
+    mesh.triangles.reserve(std::min<std::size_t>(std::size_t(nf), in.remaining() / 8 + 1));
     std::vector<int> poly;
     for (long long f = 0; f < nf; ++f) {
         if (!in.nextContentLine())
@@ -536,7 +559,7 @@ void readPlyBody(Source& src, const std::vector<PlyElement>& elements, TriangleM
                 Vec3& v = mesh.vertices[i];
                 for (int c = 0; c < 3; ++c) {
                     v[c] = scalars[std::size_t(xyz[c])];
-                    if (!std::isfinite(v[c])) src.fail("vertex " + std::to_string(i) + ": non-finite coordinate");
+                    if (!usableCoordinate(v[c])) src.fail(kUnusableCoordinate);
                 }
             } else if (isFace) {
                 const int marker =
@@ -545,6 +568,28 @@ void readPlyBody(Source& src, const std::vector<PlyElement>& elements, TriangleM
             }
         }
     }
+}
+
+/// Throws when the elements' counts promise more than \p bodyBytes can hold, before any
+/// allocation: a binary value takes its type's size, an ASCII value at least 2 bytes, and a
+/// face's index list at least 3 entries.
+void checkPlyBodySize(const std::string& path, const std::vector<PlyElement>& elements, bool ascii,
+                      std::size_t bodyBytes)
+{
+    long double need = 0;
+    for (const PlyElement& e : elements) {
+        std::uint64_t perElement = 0;
+        for (const PlyProperty& p : e.properties) {
+            const bool indices = e.name == "face" && p.list && (p.name == "vertex_indices" || p.name == "vertex_index");
+            if (ascii) perElement += 2 + (indices ? 6 : 0);
+            else perElement += plySize(p.list ? p.countType : p.type) + (indices ? 3 * plySize(p.type) : 0);
+        }
+        need += (long double)perElement * (long double)e.count;
+    }
+    if (need > (long double)bodyBytes + 1)
+        throw Error(path, "truncated: the PLY header announces elements of at least " +
+                              std::to_string((unsigned long long)std::min<long double>(need, 1e19L)) +
+                              " bytes, the body has " + std::to_string(bodyBytes));
 }
 
 TriangleMesh readPly(const std::string& path, const std::string& bytes)
@@ -603,10 +648,13 @@ TriangleMesh readPly(const std::string& path, const std::string& bytes)
     for (const PlyElement& e : elements) {
         if (e.name == "vertex") {
             haveVertex = true;
-            int found = 0;
-            for (const PlyProperty& p : e.properties)
-                if (!p.list && (p.name == "x" || p.name == "y" || p.name == "z")) ++found;
-            if (found < 3) throw Error(path, "PLY vertex element lacks x, y and z properties");
+            for (const char* axis : {"x", "y", "z"}) {
+                int found = 0;
+                for (const PlyProperty& p : e.properties) found += !p.list && p.name == axis;
+                if (found != 1)
+                    throw Error(path, std::string("PLY vertex element has ") + std::to_string(found) + " '" + axis +
+                                          "' properties (expected one each of x, y and z)");
+            }
         }
         if (e.name == "face" && e.count > 0) {
             bool list = false;
@@ -620,6 +668,7 @@ TriangleMesh readPly(const std::string& path, const std::string& bytes)
     // The body starts right after the end_header line.
     const std::size_t headerLines = header.line();
     const char* body = header.position();
+    checkPlyBodySize(path, elements, format == Ascii, std::size_t(end - body));
     TriangleMesh mesh;
     if (format == Ascii) {
         TextScanner in(path, body, end, '\0', headerLines);
@@ -686,7 +735,8 @@ TriangleMesh readStlBinary(const std::string& path, const std::string& bytes, st
             Vec3 v;
             for (int k = 0; k < 3; ++k) {
                 v[k] = double(loadBytes<float>(p + 12 + 12 * c + 4 * k, swap));
-                if (!std::isfinite(v[k])) throw Error(path, "facet " + std::to_string(f) + ": non-finite coordinate");
+                if (!usableCoordinate(v[k]))
+                    throw Error(path, "facet " + std::to_string(f) + ": " + kUnusableCoordinate);
             }
             t[std::size_t(c)] = weld.index(v);
         }
@@ -813,6 +863,7 @@ TriangleMesh readVtk(const std::string& path, const std::string& text)
         if (equalsNoCase(key, "POINTS")) {
             const std::size_t n = count("point count");
             in.word(); // data type: float, double, ...
+            in.requireRoom(n, 6, "points");
             mesh.vertices.resize(n);
             for (std::size_t i = 0; i < n; ++i)
                 for (int k = 0; k < 3; ++k) mesh.vertices[i][k] = in.coordinate(false);
@@ -831,6 +882,7 @@ TriangleMesh readVtk(const std::string& path, const std::string& text)
             if (equalsNoCase(peek, "OFFSETS")) {
                 // Format 5.1: n offsets, then CONNECTIVITY with size indices.
                 in.word();
+                in.requireRoom(n, 2, "offsets");
                 std::vector<long long> offsets(n);
                 for (std::size_t i = 0; i < n; ++i) offsets[i] = in.integer(in.word(), "offset");
                 if (!equalsNoCase(in.word(), "CONNECTIVITY")) in.fail("expected CONNECTIVITY");

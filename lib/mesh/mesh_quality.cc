@@ -36,9 +36,18 @@ void checkIndices(const TriangleMesh& mesh) { checkTriangleIndices(mesh, "mesh")
 /// products stays accurate near 0 and 180 degrees, where acos does not.
 inline double cornerAngleDeg(const Vec3& a, const Vec3& b, const Vec3& c)
 {
-    const Vec3 u = b - a, w = c - a;
+    Vec3 u = b - a, w = c - a;
+    // Each edge scaled by its largest component first: the products stay finite for any
+    // finite coordinates.
+    const double su = u.max_abs(), sw = w.max_abs();
+    if (su > 0.0) u /= su;
+    if (sw > 0.0) w /= sw;
     return std::atan2(OpenMesh::cross(u, w).norm(), OpenMesh::dot(u, w)) * (180.0 / M_PI);
 }
+
+/// The 1-degree histogram bin of \p angle: compared as a double first, so that no value
+/// (not even a NaN, which lands in bin 0) reaches an undefined conversion.
+inline std::size_t angleBin(double angle) { return angle >= 1.0 ? std::size_t(std::min(angle, 179.0)) : 0; }
 
 /// Per-triangle sums, joined in a fixed order (parallel_deterministic_reduce) so that the
 /// floating-point totals do not depend on the number of threads.
@@ -92,7 +101,7 @@ TriangleSums triangleSums(const TriangleMesh& mesh)
                     s.maxAngle = std::max(s.maxAngle, angle);
                     s.below15 += angle < 15.0;
                     s.above150 += angle > 150.0;
-                    s.histogram[std::size_t(std::clamp(int(std::floor(angle)), 0, 179))] += 1;
+                    s.histogram[angleBin(angle)] += 1;
                 }
                 s.area += 0.5 * OpenMesh::cross(b - a, c - a).norm();
                 s.volume += OpenMesh::dot(a - ref, OpenMesh::cross(b - ref, c - ref)) / 6.0;
