@@ -68,7 +68,7 @@ public:
         const bool bad = std::ferror(file_) != 0;
         const int closed = std::fclose(file_);
         file_ = nullptr;
-        if (bad || closed != 0) throw Error(out_.path(), "write failed: " + systemErrorMessage(errno));
+        if (bad || closed != 0) throw Error(out_.path(), "cannot write: " + systemErrorMessage(errno));
     }
     void commit() { out_.commit(); }
 

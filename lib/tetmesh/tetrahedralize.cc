@@ -489,6 +489,11 @@ void checkClosedManifold(const TriangleMesh& mesh, const std::string& name)
         if (!open++) first = "edge (" + std::to_string(a) + ", " + std::to_string(b) + ") of triangle " + std::to_string(d.triangle);
     }
     if (open) throw Error(name, "the surface is not closed: " + std::to_string(open) + " boundary edges, e.g. " + first);
+    // Consistent and closed, but TetGen would take an inside-out surface's region for its outside.
+    const double volume = enclosedVolume(mesh);
+    if (!(volume > 0))
+        throw Error(name, "the surface is inside out (its triangles face inwards: enclosed volume " +
+                              std::to_string(volume) + "); flip the triangles' orientation");
 }
 
 } // namespace
@@ -670,9 +675,9 @@ std::string tetgenSwitches(const TetrahedralizeOptions& options, const TetgenPlc
     // One region without a volume bound: runTetgen labels it (and checks by volume).
     const bool attributes = plc.regions.size() != 1 || plc.regions[0].maxVolume > 0;
     std::string s = attributes ? "pzAQ" : "pzQ";
-    if (options.minDihedralDeg < 0 || options.minDihedralDeg >= 70.5)
+    if (!(options.minDihedralDeg >= 0 && options.minDihedralDeg < 70.5))
         throw Error("--min-dihedral", "must be between 0 and 70.5 degrees (a regular tetrahedron's angle)");
-    if (options.optMaxDihedralDeg < 0 || options.optMaxDihedralDeg >= 180)
+    if (!(options.optMaxDihedralDeg >= 0 && options.optMaxDihedralDeg < 180))
         throw Error("--opt-max-dihedral", "must be between 0 and 180 degrees");
     if (options.radiusEdgeRatio > 0) {
         s += "q" + number(options.radiusEdgeRatio);
@@ -680,7 +685,7 @@ std::string tetgenSwitches(const TetrahedralizeOptions& options, const TetgenPlc
     } else if (options.minDihedralDeg > 0) {
         throw Error("--min-dihedral", "needs quality refinement (a radius-edge ratio > 0)");
     }
-    if (options.maxVolume < 0) throw Error("--max-volume", "must be positive");
+    if (!(options.maxVolume >= 0 && std::isfinite(options.maxVolume))) throw Error("--max-volume", "must be a positive number");
     const bool volumeBounds = options.maxVolume > 0 ||
         std::any_of(plc.regions.begin(), plc.regions.end(), [](const TetgenPlc::Region& r) { return r.maxVolume > 0; });
     // TetGen 1.5's optimization flips ignore volume bounds; with a lower target they flip
