@@ -2,8 +2,11 @@
 
 #include "core/error.h"
 
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
+#include <sstream>
 
 namespace myomesh::cli {
 
@@ -87,6 +90,25 @@ nlohmann::json optionsAsJson(const CLI::App& sub)
         else j[opt->get_name()] = results;
     }
     return j;
+}
+
+void rejectNonFiniteNumbers(const CLI::App& sub)
+{
+    for (const CLI::Option* opt : sub.get_options()) {
+        if (opt->count() == 0 || opt->get_type_name().find("FLOAT") == std::string::npos) continue;
+        const std::string name = opt->get_name();
+        const bool infinityAllowed = name == "--inactive-below" || name == "--inactive-above";
+        for (const std::string& result : opt->results()) {
+            std::stringstream tokens(result);
+            for (std::string token; std::getline(tokens, token, ',');) {
+                char* end = nullptr;
+                const double v = std::strtod(token.c_str(), &end);
+                if (end == token.c_str() || *end != '\0') continue; // CLI11 reports what is not a number
+                if (std::isnan(v) || (std::isinf(v) && !infinityAllowed))
+                    throw Error(name, "'" + token + "' is not a finite number");
+            }
+        }
+    }
 }
 
 void printJson(const nlohmann::json& j)

@@ -54,6 +54,12 @@ openvdb::Vec3d voxelSizeFromList(const std::vector<double>& values, const std::s
 /// The parsed options of a subcommand as JSON (for provenance).
 nlohmann::json optionsAsJson(const CLI::App& sub);
 
+/// Rejects NaN, and infinities except for the range bounds that allow them
+/// (--inactive-below/-above), in every numeric option of \p sub: CLI11 parses "nan" as a
+/// double, and NaN passes every comparison a library check makes.
+/// \throws Error(option, "'nan' is not a finite number")
+void rejectNonFiniteNumbers(const CLI::App& sub);
+
 /// Prints one JSON object on stdout.
 void printJson(const nlohmann::json& j);
 

@@ -13,6 +13,7 @@
 
 #include <tbb/global_control.h>
 
+#include <cerrno>
 #include <iostream>
 #include <memory>
 
@@ -33,6 +34,16 @@ std::vector<Command> addAllCommands(CLI::App& app, CommonFlags& flags)
     for (auto& c : addMeshCommands(app, flags)) commands.push_back(c);
     commands.push_back(addTetmeshCommand(app, flags));
     return commands;
+}
+
+/// What an error that names no file is about: the running command's first positional
+/// argument (its input), else the command's name.
+std::string subjectOf(const Command* command)
+{
+    if (!command) return "myomesh";
+    for (const CLI::Option* opt : command->app->get_options())
+        if (opt->get_positional() && opt->count() > 0 && !opt->results().empty()) return opt->results().front();
+    return command->app->get_name();
 }
 
 int runMyomesh(int argc, const char* const* argv)
@@ -60,20 +71,30 @@ int runMyomesh(int argc, const char* const* argv)
     if (flags.threads > 0)
         threadLimit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, flags.threads);
 
+    const Command* running = nullptr;
     try {
         for (const auto& command : commands) {
             if (!command.app->parsed()) continue;
+            running = &command;
+            rejectNonFiniteNumbers(*command.app);
             processProvenance().parameters = optionsAsJson(*command.app);
             command.run();
         }
+        // --json goes to stdout: a report that could not be written is an error, not exit 0.
+        std::cout.flush();
+        if (!std::cout) throw Error("(stdout)", "cannot write: " + systemErrorMessage(errno));
     } catch (const Interrupted& e) {
         std::cerr << "myomesh: " << e.what() << std::endl;
         return 128 + e.signal();
     } catch (const Error& e) {
         std::cerr << "myomesh: error: " << e.subject() << ": " << e.problem() << std::endl;
         return 1;
+    } catch (const std::bad_alloc&) {
+        std::cerr << "myomesh: error: " << subjectOf(running) << ": out of memory" << std::endl;
+        return 1;
     } catch (const std::exception& e) {
-        std::cerr << "myomesh: error: " << e.what() << std::endl;
+        // Errors from OpenVDB or the standard library name no file: the command's input does.
+        std::cerr << "myomesh: error: " << subjectOf(running) << ": " << e.what() << std::endl;
         return 1;
     }
     return 0;
