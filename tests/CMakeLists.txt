@@ -23,6 +23,7 @@ foreach(src ${test_sources})
   target_link_libraries(${name} PRIVATE ${libs} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     MYOMESH_SHARED_DATA="${MYOMESH_SHARED_DATA}"
+    MYOMESH_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     MYOMESH_BINARY="$<TARGET_FILE:myomesh>")
   # Only the CLI tests need the program, so library tests build without it.
   if(name MATCHES "^test_cli")

@@ -49,9 +49,14 @@ static std::string slurp(const std::string& path)
 
 CommandResult runMyomesh(const std::string& args)
 {
+    return runShell(std::string("'") + MYOMESH_BINARY + "' " + args);
+}
+
+CommandResult runShell(const std::string& command)
+{
     ScratchDir scratch;
     const std::string out = scratch.file("stdout"), err = scratch.file("stderr");
-    const std::string cmd = std::string("'") + MYOMESH_BINARY + "' " + args + " >'" + out + "' 2>'" + err + "'";
+    const std::string cmd = "{ " + command + "\n} >'" + out + "' 2>'" + err + "'";
     const int status = std::system(cmd.c_str());
     CommandResult r;
     r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : -1;

@@ -25,6 +25,8 @@ struct CommandResult {
 };
 /// Runs `myomesh ARGS` (the built binary) and captures stdout, stderr and the exit code.
 CommandResult runMyomesh(const std::string& args);
+/// Runs a /bin/sh command line and captures its stdout, stderr and exit code.
+CommandResult runShell(const std::string& command);
 
 bool fileExists(const std::string& path);
 
