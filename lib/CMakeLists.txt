@@ -6,7 +6,8 @@ add_library(myomesh_core STATIC
   core/progress.cc
   core/volume.cc
   core/volume_statistics.cc
-  core/gaussian_blur.cc)
+  core/gaussian_blur.cc
+  core/warnings.cc)
 target_include_directories(myomesh_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(myomesh_core PUBLIC OpenVDB::openvdb TBB::tbb nlohmann_json::nlohmann_json)
 

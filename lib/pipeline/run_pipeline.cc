@@ -4,6 +4,7 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "core/provenance.h"
+#include "core/warnings.h"
 #include "io/volume_file.h"
 
 #include <tbb/task_arena.h>
@@ -209,6 +210,22 @@ StagePlan planStage(const StageSpec& stage, const std::map<std::string, SkippedO
 
 } // namespace
 
+namespace {
+
+/// The warnings of every stage's result (run now or earlier): [{stage, subject, message}].
+json stageWarningsJson(const json& manifest)
+{
+    json all = json::array();
+    for (const json& stage : manifest["stages"]) {
+        if (!stage.contains("result") || !stage["result"].is_object()) continue;
+        for (const Warning& w : warningsFromJson(stage["result"].value("warnings", json::array())))
+            all.push_back({{"stage", stage["name"]}, {"subject", w.subject}, {"message", w.message}});
+    }
+    return all;
+}
+
+} // namespace
+
 json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options, const StageRunner& runner,
                  std::vector<ReportFigure>* figures)
 {
@@ -409,10 +426,19 @@ json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options
         entry["cpu_seconds"] = run.cpuSeconds;
         entry["result"] = run.result;
         labelReasons.erase(stage.output);
+        const Warnings stageWarnings = warningsFromJson(run.result.value("warnings", json::array()));
+        for (const Warning& w : stageWarnings) printWarning({"stage " + stage.name + ": " + w.subject, w.message});
         writeJsonFile(resultPath, {{"seconds_wall", run.seconds}, {"cpu_seconds", run.cpuSeconds},
                                    {"peak_memory_mib", run.peakMemoryMiB}, {"result", run.result},
                                    {"fingerprint", fingerprint}, {"outputs", stageOutputStamps(plan.asRun, dir)}});
         manifest["stages"].push_back(entry);
+        if (options.strict && !stageWarnings.empty()) {
+            const std::string error = "--strict: " + std::to_string(stageWarnings.size()) + " warning" +
+                                      (stageWarnings.size() == 1 ? "" : "s") + ", the first: " +
+                                      stageWarnings.front().subject + ": " + stageWarnings.front().message;
+            manifest["failed_stage"] = {{"name", stage.name}, {"error", error}, {"log", logPath}};
+            break;
+        }
         if (run.interruptedBy != 0) {
             manifest["interrupted"] = {{"signal", signalName(run.interruptedBy)}, {"signal_number", run.interruptedBy},
                                        {"stage", stage.name}, {"stage_finished", true}};
@@ -420,6 +446,7 @@ json runPipeline(const PipelineConfig& config, const RunPipelineOptions& options
             break;
         }
     }
+    manifest["warnings"] = stageWarningsJson(manifest);
     manifest["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     manifest["finished"] = nowIso8601();
     writeJsonFile(dir + "/manifest.json", manifest);

@@ -41,9 +41,15 @@ struct RunPipelineOptions {
     /// checksum of the pipeline's input) and outputs that are still as it left them is up to
     /// date and not run again, so an interrupted or failed run resumes where it stopped.
     bool resume = true;
+    /// A stage whose result has warnings ends the run as a failed stage (before any mesh is
+    /// made from a doubtful segmentation).
+    bool strict = false;
 };
 
 /// Runs the stages in order and returns the manifest (also written to runDir/manifest.json).
+/// The warnings in the stages' results are printed as each stage ends and gathered in the
+/// manifest's "warnings" ({stage, subject, message}); with RunPipelineOptions::strict the
+/// first stage with warnings is the failed stage.
 /// A stage that fails ends the run: the manifest then has "failed_stage" {name, error, log}
 /// and the earlier stages' files stay. A skipped stage (skip_unless_label, or it reads a
 /// skipped stage's output) gets "skipped": the reason, and a `<stage>.json` that says so; its

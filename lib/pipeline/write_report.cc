@@ -225,6 +225,15 @@ std::string writePipelineReport(const json& manifest, const std::string& runDir,
                 md << " (made by a skipped stage).\n\n";
             }
     }
+    // Doubtful results first: a number below that a warning questions must not be read alone.
+    {
+        const json warnings = manifest.value("warnings", json::array());
+        md << "## Warnings\n\n";
+        if (warnings.empty()) md << "None: every stage's plausibility checks passed.\n\n";
+        for (const json& w : warnings)
+            md << "- **" << w.value("stage", "") << "** (" << w.value("subject", "") << "): " << w.value("message", "") << "\n";
+        if (!warnings.empty()) md << "\n";
+    }
     const std::vector<ReportFigure> drawn = figures ? std::vector<ReportFigure>() : writeReportFigures(manifest, runDir);
     for (const ReportFigure& f : figures ? *figures : drawn) md << "![" << f.caption << "](" << f.file << ")\n\n*" << f.caption << "*\n\n";
 

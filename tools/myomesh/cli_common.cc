@@ -15,6 +15,7 @@ void addCommonFlags(CLI::App& sub, CommonFlags& flags)
     sub.add_option("--threads", flags.threads, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
     sub.add_flag("--quiet,-q", flags.quiet, "No progress or informational messages");
     sub.add_flag("--json", flags.json, "Print the key results as one JSON object on stdout");
+    sub.add_flag("--strict", flags.strict, "Exit 1 when a result is doubtful (any warning)");
 }
 
 void addVolumeInputFlags(CLI::App& sub, VolumeInputFlags& f)
@@ -111,8 +112,30 @@ void rejectNonFiniteNumbers(const CLI::App& sub)
     }
 }
 
-void printJson(const nlohmann::json& j)
+namespace {
+Warnings& processWarnings()
 {
+    static Warnings warnings;
+    return warnings;
+}
+} // namespace
+
+void reportWarnings(const Warnings& warnings)
+{
+    for (const Warning& w : warnings) printWarning(w);
+    recordWarnings(warnings);
+}
+
+void recordWarnings(const Warnings& warnings)
+{
+    processWarnings().insert(processWarnings().end(), warnings.begin(), warnings.end());
+}
+
+const Warnings& reportedWarnings() { return processWarnings(); }
+
+void printJson(nlohmann::json j)
+{
+    if (j.is_object()) j["warnings"] = warningsJson(reportedWarnings());
     std::cout << j.dump(2) << std::endl;
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 // Shared pieces of the myomesh subcommands: common flags, volume input options, JSON out.
 // The CLI only parses arguments and calls the library.
+#include "core/warnings.h"
 #include "io/volume_file.h"
 
 #include <CLI/CLI.hpp>
@@ -18,6 +19,7 @@ struct CommonFlags {
     int threads = 0; ///< 0: all cores
     bool quiet = false;
     bool json = false;
+    bool strict = false; ///< any warning makes the command exit 1
 };
 
 /// A registered subcommand: its CLI11 app and what runs it after parsing.
@@ -60,8 +62,15 @@ nlohmann::json optionsAsJson(const CLI::App& sub);
 /// \throws Error(option, "'nan' is not a finite number")
 void rejectNonFiniteNumbers(const CLI::App& sub);
 
-/// Prints one JSON object on stdout.
-void printJson(const nlohmann::json& j);
+/// A stage's warnings: printed on stderr now and kept for --json's "warnings" and --strict.
+void reportWarnings(const Warnings& warnings);
+/// Keeps warnings that were printed already (by `run`, as its stages finished).
+void recordWarnings(const Warnings& warnings);
+/// Every warning reported or recorded so far in this process.
+const Warnings& reportedWarnings();
+
+/// Prints one JSON object on stdout, with the warnings reported so far as "warnings".
+void printJson(nlohmann::json j);
 
 /// A std::array-like [x,y,z] for JSON.
 nlohmann::json vec3Json(const openvdb::Vec3d& v);

@@ -187,6 +187,7 @@ void runRun(const RunArgs& a, const CommonFlags& flags)
     options.onlyStages = a.stages;
     options.fromStage = a.from;
     options.quiet = isQuiet();
+    options.strict = flags.strict;
     const auto runner = [&](const StageSpec& stage, const std::vector<std::string>& args, const std::string& logPath) {
         std::vector<std::string> argv = {"myomesh", stage.command};
         argv.insert(argv.end(), args.begin(), args.end());
@@ -206,6 +207,12 @@ void runRun(const RunArgs& a, const CommonFlags& flags)
                       << "; the same command resumes from there\n";
         throw Interrupted(manifest["interrupted"]["signal_number"].get<int>());
     }
+    // Printed by runPipeline as the stages ended; kept for --json and --strict.
+    Warnings stageWarnings;
+    for (const auto& w : manifest.value("warnings", nlohmann::json::array()))
+        stageWarnings.push_back({"stage " + w["stage"].get<std::string>() + ": " + w["subject"].get<std::string>(),
+                                 w["message"].get<std::string>()});
+    recordWarnings(stageWarnings);
     manifest["key_numbers"] = pipelineKeyNumbers(manifest, dir);
     try {
         writeJsonFile(dir + "/manifest.json", manifest);

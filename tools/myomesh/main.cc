@@ -83,6 +83,10 @@ int runMyomesh(int argc, const char* const* argv)
         // --json goes to stdout: a report that could not be written is an error, not exit 0.
         std::cout.flush();
         if (!std::cout) throw Error("(stdout)", "cannot write: " + systemErrorMessage(errno));
+        const Warnings& warnings = reportedWarnings();
+        if (flags.strict && !warnings.empty())
+            throw Error("--strict", std::to_string(warnings.size()) + " warning" + (warnings.size() == 1 ? "" : "s") +
+                                        ", the first: " + warnings.front().subject + ": " + warnings.front().message);
     } catch (const Interrupted& e) {
         std::cerr << "myomesh: " << e.what() << std::endl;
         return 128 + e.signal();

@@ -1,0 +1,30 @@
+#include "core/warnings.h"
+
+#include <iostream>
+
+namespace myomesh {
+
+nlohmann::json warningsJson(const Warnings& warnings)
+{
+    nlohmann::json list = nlohmann::json::array();
+    for (const Warning& w : warnings) list.push_back({{"subject", w.subject}, {"message", w.message}});
+    return list;
+}
+
+void printWarning(const Warning& warning)
+{
+    std::cerr << "myomesh: warning: " << warning.subject << ": " << warning.message << std::endl;
+}
+
+Warnings warningsFromJson(const nlohmann::json& j)
+{
+    Warnings out;
+    if (!j.is_array()) return out;
+    for (const auto& w : j)
+        if (w.is_object() && w.contains("subject") && w.contains("message") && w["subject"].is_string() &&
+            w["message"].is_string())
+            out.push_back({w["subject"].get<std::string>(), w["message"].get<std::string>()});
+    return out;
+}
+
+} // namespace myomesh
