@@ -443,6 +443,11 @@ TEST(CliRun, BadConfigurationsNameTheKeyBeforeAnyWork)
          "{\"command\": \"segment\", \"inputs\": [\"p.vdb\"], \"output\": \"l.vdb\", \"options\": {\"preset\": \"em-dyad\"}, "
          "\"skip_unless_label\": {\"file\": \"p.vdb\", \"label\": \"jsr\"}}]}",
          "stages[1].skip_unless_label.label: expected an integer"},
+        {"skip_label_range.json",
+         "{" + in + "\"stages\": [{\"command\": \"preprocess\", \"inputs\": [\"$input\"], \"output\": \"p.vdb\"}, "
+         "{\"command\": \"segment\", \"inputs\": [\"p.vdb\"], \"output\": \"l.vdb\", \"options\": {\"preset\": \"em-dyad\"}, "
+         "\"skip_unless_label\": {\"file\": \"p.vdb\", \"label\": 99999999999}}]}",
+         "stages[1].skip_unless_label.label: 99999999999 is beyond the int32 labels"},
         {"skip_unmade_file.json",
          "{" + in + "\"stages\": [{\"command\": \"preprocess\", \"inputs\": [\"$input\"], \"output\": \"p.vdb\", "
          "\"skip_unless_label\": {\"file\": \"labels.vdb\", \"label\": 2}}]}",

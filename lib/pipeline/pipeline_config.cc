@@ -6,6 +6,7 @@
 #include <cerrno>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <set>
 #include <sstream>
 
@@ -91,7 +92,13 @@ SkipUnlessLabel parseSkipUnlessLabel(const json& j, const std::string& where, co
     if (!isRunFile(c.file) || !produced.count(c.file))
         throw Error(where + ".file", "'" + c.file + "' is made by no earlier stage");
     if (!j.contains("label") || !j["label"].is_number_integer()) throw Error(where + ".label", "expected an integer label");
-    c.label = j["label"].get<int>();
+    // Read wide and range-checked: get<int>() would truncate 99999999999 to 1215752191.
+    const long long label = j["label"].is_number_unsigned() && j["label"].get<unsigned long long>() > 1ull << 62
+                                ? std::numeric_limits<long long>::max()
+                                : j["label"].get<long long>();
+    if (label < std::numeric_limits<int>::min() || label > std::numeric_limits<int>::max())
+        throw Error(where + ".label", std::to_string(label) + " is beyond the int32 labels a label grid holds");
+    c.label = int(label);
     if (j.contains("name")) {
         if (!j["name"].is_string()) throw Error(where + ".name", "expected a string (what the label is, for the messages)");
         c.name = j["name"].get<std::string>();
