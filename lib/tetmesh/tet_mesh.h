@@ -46,7 +46,12 @@ struct TetMeshReport {
     std::size_t smoothedMoves = 0;              ///< vertex moves of the sliver smoothing
     std::size_t smoothedRemaining = 0;          ///< tetrahedra still below the dihedral bound after smoothing
     double dihedralBoundDeg = 0;                ///< that bound (0: none, nothing smoothed)
+    std::size_t smoothedRoundsUndone = 0;       ///< smoothing rounds undone: they raised the count below the bound
     double smoothSeconds = 0;                   ///< time of the sliver smoothing
+    /// The lower bound on dihedral angles asked for (TetrahedralizeOptions::minDihedralDeg,
+    /// smoothed or not; 0: none) and the tetrahedra of the final mesh with an angle below it.
+    double minDihedralBoundDeg = 0;
+    std::size_t tetrahedraBelowBound = 0;
 };
 
 /// Signed volume of tetrahedron (a, b, c, d): det[b-a, c-a, d-a] / 6.
@@ -55,13 +60,15 @@ double tetrahedronVolume(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3
 /// The six dihedral angles (radians) of a tetrahedron, at edges 01 02 03 12 13 23.
 std::array<double, 6> dihedralAngles(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d);
 
-/// Counts, dihedral range and histogram, per-region counts and volumes of \p mesh.
-TetMeshReport computeTetMeshReport(const TetMesh& mesh);
+/// Counts, dihedral range and histogram, per-region counts and volumes of \p mesh; with
+/// \p minDihedralBoundDeg > 0 also the tetrahedra with a dihedral angle below it.
+TetMeshReport computeTetMeshReport(const TetMesh& mesh, double minDihedralBoundDeg = 0);
 
 /// The `tetmesh` JSON fields of docs/cli.md: `tetrahedra`, `points`, `faces`,
 /// `min_dihedral_deg`, `max_dihedral_deg`, `volume`, `regions` [{id, tetrahedra, volume}],
-/// `dihedral_histogram`, `seconds`, and the sliver smoothing's `smoothing`
-/// {`below_before`, `moves`, `seconds`}.
+/// `dihedral_histogram`, `seconds`, the sliver smoothing's `smoothing`
+/// {`below_before`, `moves`, `remaining_below`, `bound_deg`, `rounds_undone`, `seconds`}
+/// and `below_min_dihedral` {`bound_deg`, `tetrahedra`} of the final mesh.
 nlohmann::json tetMeshReportJson(const TetMeshReport& report);
 
 } // namespace myomesh

@@ -1,4 +1,5 @@
 #include "tetmesh/tetrahedralize.h"
+#include "tetmesh/tet_mesh_warnings.h"
 
 #include "core/error.h"
 #include "mesh/mesh_quality.h"
@@ -82,7 +83,7 @@ std::size_t tetBlocks(const TetMesh& mesh) { return (mesh.tetrahedra.size() + kT
 
 } // namespace
 
-TetMeshReport computeTetMeshReport(const TetMesh& mesh)
+TetMeshReport computeTetMeshReport(const TetMesh& mesh, double minDihedralBoundDeg)
 {
     TetMeshReport r;
     r.points = mesh.points.size();
@@ -93,6 +94,7 @@ TetMeshReport computeTetMeshReport(const TetMesh& mesh)
     r.maxDihedralDeg = 0.0;
     struct Partial {
         double volume = 0, minDeg = 180, maxDeg = 0;
+        std::size_t belowBound = 0;
         std::array<std::size_t, 180> histogram{};
         std::map<int, TetRegionReport> regions;
     };
@@ -111,12 +113,15 @@ TetMeshReport computeTetMeshReport(const TetMesh& mesh)
             ++region.tetrahedra;
             region.volume += volume;
             p.volume += volume;
-            for (double angle : dihedralAngles(a, bb, c, d)) {
+            const auto angles = dihedralAngles(a, bb, c, d);
+            for (double angle : angles) {
                 const double deg = angle * toDeg;
                 p.minDeg = std::min(p.minDeg, deg);
                 p.maxDeg = std::max(p.maxDeg, deg);
                 ++p.histogram[std::min<std::size_t>(179, static_cast<std::size_t>(std::max(0.0, deg)))];
             }
+            // As the sliver smoothing counts them.
+            p.belowBound += *std::min_element(angles.begin(), angles.end()) * (180.0 / M_PI) < minDihedralBoundDeg;
         }
     });
     std::map<int, TetRegionReport> regions;
@@ -124,6 +129,7 @@ TetMeshReport computeTetMeshReport(const TetMesh& mesh)
         r.volume += p.volume;
         r.minDihedralDeg = std::min(r.minDihedralDeg, p.minDeg);
         r.maxDihedralDeg = std::max(r.maxDihedralDeg, p.maxDeg);
+        r.tetrahedraBelowBound += p.belowBound;
         for (std::size_t k = 0; k < 180; ++k) r.dihedralHistogram[k] += p.histogram[k];
         for (const auto& [id, part] : p.regions) {
             TetRegionReport& region = regions[id];
@@ -133,6 +139,7 @@ TetMeshReport computeTetMeshReport(const TetMesh& mesh)
         }
     }
     for (const auto& [id, region] : regions) r.regions.push_back(region);
+    r.minDihedralBoundDeg = std::max(0.0, minDihedralBoundDeg);
     return r;
 }
 
@@ -153,8 +160,35 @@ nlohmann::json tetMeshReportJson(const TetMeshReport& report)
     j["seconds"] = report.seconds;
     j["smoothing"] = {{"below_before", report.smoothedBelow}, {"moves", report.smoothedMoves},
                       {"remaining_below", report.smoothedRemaining}, {"bound_deg", report.dihedralBoundDeg},
-                      {"seconds", report.smoothSeconds}};
+                      {"rounds_undone", report.smoothedRoundsUndone}, {"seconds", report.smoothSeconds}};
+    j["below_min_dihedral"] = {{"bound_deg", report.minDihedralBoundDeg}, {"tetrahedra", report.tetrahedraBelowBound}};
     return j;
+}
+
+Warnings tetMeshWarnings(const TetMeshReport& report, const std::string& subject)
+{
+    Warnings warnings;
+    if (!(report.minDihedralBoundDeg > 0) || report.tetrahedraBelowBound == 0) return warnings;
+    auto formatted = [](const char* format, double value) {
+        char text[64];
+        std::snprintf(text, sizeof text, format, value);
+        return std::string(text);
+    };
+    std::string m = std::to_string(report.tetrahedraBelowBound) + " of " + std::to_string(report.tetrahedra) +
+                    " tetrahedra have dihedral angles below the bound of " + formatted("%g", report.minDihedralBoundDeg) +
+                    " deg (the smallest " + formatted("%.3g", report.minDihedralDeg) + " deg)";
+    if (report.dihedralBoundDeg > 0) {
+        m += "; the sliver smoothing took the count from " + std::to_string(report.smoothedBelow) + " to " +
+             std::to_string(report.smoothedRemaining);
+        if (report.smoothedRoundsUndone > 0)
+            m += " (" + std::to_string(report.smoothedRoundsUndone) + " round undone: it raised the count)";
+    } else {
+        m += "; the sliver smoothing was off";
+    }
+    m += "; TetGen's bound is not guaranteed next to the input surfaces: improve their triangles first (myomesh "
+         "improve), or ask for a lower --min-dihedral";
+    warnings.push_back({subject, m});
+    return warnings;
 }
 
 // ---------------------------------------------------------------------------------------
@@ -239,6 +273,7 @@ void recordSliverSmoothing(TetMeshReport& report, const SliverSmoothing& smoothi
     report.smoothedBelow = smoothing.below;
     report.smoothedMoves = smoothing.moved;
     report.smoothedRemaining = smoothing.remaining;
+    report.smoothedRoundsUndone = smoothing.roundsUndone;
     report.smoothSeconds = smoothing.seconds;
     report.dihedralBoundDeg = boundDeg;
 }
@@ -335,6 +370,15 @@ SliverSmoothing improveSmallDihedrals(TetMesh& mesh, double targetDeg)
         return true;
     };
     std::vector<char> locked(mesh.points.size(), 0), done(mesh.points.size(), 0);
+    // The states the rounds began from: the tetrahedra below the target, the moves made so
+    // far and the positions the round changed (to go back to the best should the rounds
+    // end with more below the target than there were).
+    struct Begun {
+        std::vector<int> bad;
+        std::size_t moved = 0;
+        std::vector<std::pair<int, Vec3>> saved;
+    };
+    std::vector<Begun> begun;
     for (int round = 0; round < 3 && !bad.empty(); ++round) {
         // The (tetrahedron, vertex) pairs in order, as a sequential sweep would meet them: a
         // vertex moves once a round, for the first of its tetrahedra still bad by then.
@@ -342,12 +386,14 @@ SliverSmoothing improveSmallDihedrals(TetMesh& mesh, double targetDeg)
             int tet, vertex;
         };
         std::vector<Candidate> pending;
+        Begun state{bad, result.moved, {}};
         for (int t : bad)
             for (int v : mesh.tetrahedra[t]) {
                 auto it = canMove.find(v);
                 if (it == canMove.end()) it = canMove.emplace(v, movable(mesh, stars[v], v)).first;
-                if (it->second) pending.push_back({t, v});
+                if (it->second) pending.push_back({t, v}), state.saved.emplace_back(v, mesh.points[v]);
             }
+        begun.push_back(std::move(state));
         // In waves: each takes, in order, the pairs whose vertex shares no tetrahedron with
         // one taken before it in the wave (the rest wait for the next), so its moves read
         // and write disjoint points and run in parallel; the waves depend on the order only.
@@ -391,6 +437,19 @@ SliverSmoothing improveSmallDihedrals(TetMesh& mesh, double targetDeg)
         if (next.size() >= bad.size() && round > 0) { bad = std::move(next); break; }
         bad = std::move(next);
         addStars(bad);
+    }
+    if (bad.size() > result.below) {
+        // More below the target than before: back to the state with the fewest (the latest
+        // of those), undoing the rounds after it in reverse (within a round a vertex saved
+        // twice had the same position both times). Never taken where the smoothing helps.
+        std::size_t best = begun.size(); // the end
+        for (std::size_t k = begun.size(); k-- > 0;)
+            if (begun[k].bad.size() < (best == begun.size() ? bad.size() : begun[best].bad.size())) best = k;
+        for (std::size_t k = begun.size(); k-- > best;)
+            for (const auto& [v, p] : begun[k].saved) mesh.points[v] = p;
+        result.roundsUndone = begun.size() - best;
+        result.moved = begun[best].moved;
+        bad = std::move(begun[best].bad);
     }
     result.remaining = bad.size(); // only tetrahedra of moved stars changed
     result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -1168,7 +1227,7 @@ void finishTetMesh(TetMesh& mesh, const TetrahedralizeOptions& options, const Te
     if (options.smoothSlivers) smoothing = improveSmallDihedrals(mesh, options.minDihedralDeg);
     TetMeshReport scan;
     // The report's scan is parallel and a writer typically sequential: side by side.
-    tbb::parallel_invoke([&] { if (report) scan = computeTetMeshReport(mesh); },
+    tbb::parallel_invoke([&] { if (report) scan = computeTetMeshReport(mesh, options.minDihedralDeg); },
                          [&] { if (steps.besideReport) steps.besideReport(mesh, ran.switches); });
     if (report) {
         *report = std::move(scan);

@@ -134,7 +134,8 @@ TetMesh runTetgen(const TetgenPlc& plc, const std::string& switches, double time
 struct SliverSmoothing {
     std::size_t below = 0;     ///< tetrahedra with a dihedral angle below the target, before
     std::size_t moved = 0;     ///< vertex moves made
-    std::size_t remaining = 0; ///< tetrahedra still below the target
+    std::size_t remaining = 0; ///< tetrahedra still below the target (never more than \c below)
+    std::size_t roundsUndone = 0; ///< rounds whose moves were taken back: they raised the count below the target
     double seconds = 0;
 };
 
@@ -146,7 +147,9 @@ struct SliverSmoothing {
 /// dihedral angle above the mesh's largest (which never grows). The vertices move in
 /// waves of vertices that share no tetrahedron, in parallel: the same for any thread count.
 /// Region volumes, faces and markers are unchanged; no tetrahedron of a star gets a
-/// dihedral angle smaller than the star had before.
+/// dihedral angle smaller than the star had before. A round of moves that leaves more
+/// tetrahedra below the target than it began with is taken back (and ends the smoothing):
+/// the count below the target never grows.
 SliverSmoothing improveSmallDihedrals(TetMesh& mesh, double targetDeg);
 
 /// Copies what the smoothing did, against \p boundDeg (0: it did not run), into the report.

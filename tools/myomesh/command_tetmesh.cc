@@ -8,6 +8,7 @@
 #include "core/provenance.h"
 #include "mesh/mesh_file.h"
 #include "tetmesh/tet_mesh_file.h"
+#include "tetmesh/tet_mesh_warnings.h"
 #include "tetmesh/tetrahedralize.h"
 #include "tetmesh/tetrahedralize_in_slabs.h"
 
@@ -97,6 +98,7 @@ void runTetmesh(const TetmeshArgs& args, const CommonFlags& flags)
         tetrahedralizeSurfaces(options, &report, &run, steps);
     }
     const double seconds = run.seconds;
+    reportWarnings(tetMeshWarnings(report, args.output));
 
     nlohmann::json j = tetMeshReportJson(report);
     j["output"] = args.output;
