@@ -115,13 +115,15 @@ TriangleSums triangleSums(const TriangleMesh& mesh)
         });
 }
 
-/// How often triangle \p s has the edge {a, b} (a != b): twice for (a, b, a).
-inline int edgeUses(const Triangle& s, int a, int b)
+/// How often triangle \p s has the edge {a, b} (a != b): twice for (a, b, a). \p forward
+/// gets the uses that run from a to b.
+inline int edgeUses(const Triangle& s, int a, int b, int& forward)
 {
     int n = 0;
     for (int k = 0; k < 3; ++k) {
         const int x = s[std::size_t(k)], y = s[std::size_t((k + 1) % 3)];
         n += (x == a && y == b) || (x == b && y == a);
+        forward += x == a && y == b;
     }
     return n;
 }
@@ -139,7 +141,7 @@ void topology(const TriangleMesh& mesh, MeshQuality& q)
     // edges and the boundary edges each triangle counts (2 bits each), and the totals.
     std::vector<std::uint8_t> counted(nt, 0);
     struct EdgeCounts {
-        std::size_t boundary = 0, nonmanifold = 0;
+        std::size_t boundary = 0, nonmanifold = 0, inconsistent = 0;
     };
     const EdgeCounts totals = tbb::parallel_reduce(
         tbb::blocked_range<std::size_t>(0, nt, 1 << 12), EdgeCounts(),
@@ -159,11 +161,11 @@ void topology(const TriangleMesh& mesh, MeshQuality& q)
                     if (earlier) continue;
                     // The rows are ascending: a lower triangle with the edge counts it and
                     // joins its other triangles, this one included.
-                    int uses = 0;
+                    int uses = 0, forward = 0;
                     bool lowest = true;
                     for (std::size_t i = stars.start[std::size_t(a)]; i < stars.start[std::size_t(a) + 1] && lowest; ++i) {
                         const int s = stars.triangles[i];
-                        const int n = edgeUses(triangles[std::size_t(s)], a, b);
+                        const int n = edgeUses(triangles[std::size_t(s)], a, b, forward);
                         if (n == 0) continue;
                         lowest = s >= int(t);
                         uses += n;
@@ -173,6 +175,7 @@ void topology(const TriangleMesh& mesh, MeshQuality& q)
                     ++edges;
                     if (uses == 1) ++boundary, ++c.boundary;
                     if (uses > 2) ++c.nonmanifold;
+                    if (uses == 2 && forward != 1) ++c.inconsistent; // both a -> b, or both b -> a
                 }
                 counted[t] = std::uint8_t(edges | boundary << 2);
             }
@@ -181,10 +184,12 @@ void topology(const TriangleMesh& mesh, MeshQuality& q)
         [](EdgeCounts x, const EdgeCounts& y) {
             x.boundary += y.boundary;
             x.nonmanifold += y.nonmanifold;
+            x.inconsistent += y.inconsistent;
             return x;
         });
     q.boundaryEdges = totals.boundary;
     q.nonmanifoldEdges = totals.nonmanifold;
+    q.inconsistentEdges = totals.inconsistent;
 
     // V, E, F and boundary edges of each component.
     int count = 0;
@@ -349,6 +354,7 @@ nlohmann::json qualityJson(const MeshQuality& q)
     j["angles_above_150"] = q.anglesAbove150;
     j["boundary_edges"] = q.boundaryEdges;
     j["nonmanifold_edges"] = q.nonmanifoldEdges;
+    j["inconsistent_edges"] = q.inconsistentEdges;
     j["self_intersections"] = q.selfIntersections;
     j["components"] = q.components;
     j["genus"] = q.genus;
@@ -356,6 +362,31 @@ nlohmann::json qualityJson(const MeshQuality& q)
     j["volume"] = q.volume;
     j["degenerate_triangles"] = q.degenerateTriangles;
     return j;
+}
+
+Warnings meshQualityWarnings(const MeshQuality& q, const std::string& subject)
+{
+    Warnings warnings;
+    auto figure = [](double v) {
+        char text[32];
+        std::snprintf(text, sizeof text, "%.6g", v);
+        return std::string(text);
+    };
+    if (q.inconsistentEdges > 0)
+        warnings.push_back({subject, std::to_string(q.inconsistentEdges) +
+                                         " inconsistently oriented edges (two triangles run through each in the same "
+                                         "direction): the triangles are not consistently oriented, so the volume (" +
+                                         figure(q.volume) + " nm^3) and the normals are not meaningful; orient the "
+                                         "triangles consistently before improve, tetmesh or MCell"});
+    if (q.boundaryEdges > 0)
+        warnings.push_back({subject, "open surface: " + std::to_string(q.boundaryEdges) +
+                                         " boundary edges (holes), so the volume is not meaningful; improve and "
+                                         "tetmesh need a closed surface"});
+    if (q.nonmanifoldEdges > 0)
+        warnings.push_back({subject, std::to_string(q.nonmanifoldEdges) +
+                                         " non-manifold edges (used by more than two triangles); improve and tetmesh "
+                                         "need a manifold surface"});
+    return warnings;
 }
 
 void writeAngleHistogramCsv(const std::string& path, const MeshQuality& quality, const Provenance& provenance)

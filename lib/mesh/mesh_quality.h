@@ -5,6 +5,7 @@
 /// characteristic), self-intersections (a bounding-volume hierarchy of triangles and exact
 /// triangle-triangle tests on TetGen's robust orient3d), area and enclosed volume.
 #include "core/provenance.h"
+#include "core/warnings.h"
 #include "mesh/triangle_mesh.h"
 
 #include <nlohmann/json.hpp>
@@ -23,6 +24,9 @@ struct MeshQuality {
     double minAngleDeg = 0, maxAngleDeg = 0;
     std::size_t anglesBelow15 = 0, anglesAbove150 = 0;
     std::size_t boundaryEdges = 0, nonmanifoldEdges = 0;
+    /// Edges of two triangles that both run through them in the same direction: the
+    /// triangles are not consistently oriented there (the volume is then not meaningful).
+    std::size_t inconsistentEdges = 0;
     std::size_t selfIntersections = 0; ///< intersecting pairs of triangles (neighbours: only real overlaps)
     std::size_t components = 0;        ///< edge-connected components
     long genus = 0;                    ///< sum over closed components of (2 - chi) / 2
@@ -42,8 +46,14 @@ struct MeshQualityOptions {
 /// number of threads.
 MeshQuality computeMeshQuality(const TriangleMesh& mesh, const MeshQualityOptions& options = {});
 
-/// The `quality` object of docs/cli.md plus `degenerate_triangles` (histogram left out).
+/// The `quality` object of docs/cli.md plus `degenerate_triangles` and
+/// `inconsistent_edges` (histogram left out).
 nlohmann::json qualityJson(const MeshQuality& quality);
+
+/// What makes \p quality's mesh unfit for improve, tetmesh and a meaningful volume, one
+/// warning each about \p subject (the file): inconsistently oriented edges (the volume is
+/// then not meaningful), boundary edges (an open surface) and non-manifold edges.
+Warnings meshQualityWarnings(const MeshQuality& quality, const std::string& subject);
 
 /// Pairs (i, j), i < j, sorted, of triangles that intersect other than in a shared vertex
 /// or edge (exact test; degenerate triangles are left out, they are counted separately).

@@ -8,6 +8,7 @@
 #include "mesh/extract_surface.h"
 #include "mesh/fade_density_near_mesh.h"
 #include "mesh/improve_mesh.h"
+#include "mesh/improve_warnings.h"
 #include "mesh/mesh_file.h"
 #include "mesh/mesh_quality.h"
 #include "mesh/voxelize_mesh.h"
@@ -49,10 +50,12 @@ void printQualityText(const MeshQuality& q, const char* label, bool intersection
         intersectionsCounted ? std::to_string(q.selfIntersections) + " self-intersections" : "self-intersections not counted";
     std::fprintf(stderr,
                  "%s%zu vertices, %zu triangles; angles %.2f to %.2f deg (%zu below 15, %zu above 150); "
-                 "%zu boundary, %zu non-manifold edges; %s; %zu components, genus %ld; "
-                 "area %.6g nm^2, volume %.6g nm^3\n",
+                 "%zu boundary, %zu non-manifold, %zu inconsistently oriented edges; %s; %zu components, genus %ld; "
+                 "area %.6g nm^2, volume %.6g nm^3%s\n",
                  label, q.vertices, q.triangles, q.minAngleDeg, q.maxAngleDeg, q.anglesBelow15, q.anglesAbove150,
-                 q.boundaryEdges, q.nonmanifoldEdges, intersections.c_str(), q.components, q.genus, q.area, q.volume);
+                 q.boundaryEdges, q.nonmanifoldEdges, q.inconsistentEdges, intersections.c_str(), q.components, q.genus,
+                 q.area, q.volume,
+                 q.boundaryEdges > 0 || q.inconsistentEdges > 0 ? " (not meaningful: see the warnings)" : "");
 }
 
 struct SurfaceArgs {
@@ -176,6 +179,7 @@ void runImprove(ImproveArgs a, const CommonFlags& flags)
     tbb::parallel_invoke([&] { writeMesh(a.output, mesh, meshWriteOptions(a.name)); },
                          [&] { after = computeMeshQuality(mesh, noIntersections); });
     after.selfIntersections = report.selfIntersections;
+    reportWarnings(improveWarnings(before, after, a.options, &report));
     nlohmann::json j;
     j["output"] = a.output;
     j["before"] = qualityJson(before);
@@ -241,6 +245,7 @@ void runQuality(const QualityArgs& a, const CommonFlags& flags)
     MeshQualityOptions o;
     o.selfIntersections = !a.skipIntersections;
     const MeshQuality q = computeMeshQuality(mesh, o);
+    reportWarnings(meshQualityWarnings(q, a.input));
     if (!a.histogramPrefix.empty()) {
         writeAngleHistogramCsv(a.histogramPrefix + "angles.csv", q, processProvenance());
         writeAngleHistogramSvg(a.histogramPrefix + "angles.svg", q, "Triangle angles of " + a.input);
