@@ -40,7 +40,8 @@ add_library(myomesh_segment STATIC
   segment/seeds.cc
   segment/multi_seeded_fast_marching.cc
   segment/segment_em_dyad.cc
-  segment/blur_model_fit.cc)
+  segment/blur_model_fit.cc
+  segment/segmentation_warnings.cc)
 target_link_libraries(myomesh_segment PUBLIC myomesh_core)
 
 add_library(myomesh_skeleton STATIC
@@ -49,6 +50,7 @@ add_library(myomesh_skeleton STATIC
   skeleton/thin.cc
   skeleton/skeleton_graph.cc
   skeleton/skeleton_statistics.cc
+  skeleton/network_warnings.cc
   skeleton/read_mask.cc)
 target_link_libraries(myomesh_skeleton PUBLIC myomesh_io)
 

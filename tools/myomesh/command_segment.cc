@@ -8,6 +8,7 @@
 #include "segment/multi_seeded_fast_marching.h"
 #include "segment/seeds.h"
 #include "segment/segment_em_dyad.h"
+#include "segment/segmentation_warnings.h"
 
 #include <cmath>
 #include <iostream>
@@ -54,6 +55,24 @@ nlohmann::json classesJson(const SegmentationResult& r)
         list.push_back({{"name", c.name}, {"label", c.label}, {"voxels", c.voxels}, {"volume_nm3", c.volumeNm3},
                         {"boundary_voxels", c.boundaryVoxels}, {"seeds", c.seeds}});
     return list;
+}
+
+/// The segmentation's plausibility warnings: a dyad tomogram (em-dyad) may be cropped
+/// around its T-tubule and has a few jSR cisternae; otherwise the light-microscopy limits.
+Warnings segmentWarnings(const SegmentArgs& args, const SegmentationResult& result, std::uint64_t imageVoxels)
+{
+    SegmentationPlausibility limits;
+    Warnings warnings;
+    if (args.preset == "em-dyad") {
+        limits.maxObjectFraction = 0.5;
+        limits.piecesClass = "jsr";
+        if (args.fitImage.empty())
+            warnings.push_back({"--fit-image", "the em-dyad thresholds were not fitted to the tomogram: the paper's rules "
+                                               "on a raw image label specks and rims as jSR; give --fit-image with the "
+                                               "raw tomogram when segmenting its pre-processed image"});
+    }
+    for (Warning& w : segmentationWarnings(result, imageVoxels, limits)) warnings.push_back(std::move(w));
+    return warnings;
 }
 
 void runSeeds(const SegmentArgs& args, const CommonFlags& flags)
@@ -159,6 +178,7 @@ void runSegment(const SegmentArgs& args, const CommonFlags& flags)
     }
     writeVolume(*result.labels, args.output);
     if (!args.arrivalPath.empty()) writeVolume(*result.arrivalTime, args.arrivalPath);
+    reportWarnings(segmentWarnings(args, result, image->activeVoxelCount()));
 
     if (flags.json) {
         nlohmann::json j = extra;
