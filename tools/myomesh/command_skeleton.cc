@@ -6,6 +6,7 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "skeleton/betti_numbers.h"
+#include "skeleton/network_warnings.h"
 #include "skeleton/read_mask.h"
 #include "skeleton/skeleton_graph.h"
 #include "skeleton/skeleton_statistics.h"
@@ -70,6 +71,9 @@ void runSkeleton(const SkeletonArgs& args, const CommonFlags& flags)
         const SkeletonGraph graph = buildSkeletonGraph(*skeleton, g);
         const SkeletonSummary summary = summarizeSkeleton(graph);
         j.update(summaryToJson(summary));
+        const openvdb::Vec3d voxel = voxelSizeNm(*mask);
+        const double fieldNm3 = double(volumeIndexBox(*mask).volume()) * voxel.x() * voxel.y() * voxel.z();
+        reportWarnings(networkWarnings(summary, fieldNm3, args.mask));
         if (!args.graphPath.empty()) writeGraphJson(graph, summary, args.graphPath);
         if (!args.branchesPath.empty()) writeBranchCsv(graph, args.branchesPath);
         if (!args.swcPath.empty()) writeSwc(graph, args.swcPath);
