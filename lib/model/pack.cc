@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 namespace myomesh {
 
@@ -150,6 +151,19 @@ PseudoMolecule packSkeleton(const openvdb::BoolGrid& skeleton, const SkeletonPac
     }
     molecule.isovalueParams = p;
     return molecule;
+}
+
+Warnings sheetThicknessWarnings(const PseudoMolecule& molecule, bool offsetMeasured, const std::string& subject)
+{
+    const auto& p = molecule.isovalueParams;
+    if (!offsetMeasured || !p || p->shape != BlobShape::Sheet) return {};
+    const double thickness = 2.0 * p->offset;
+    if (thickness >= kMinSheetThicknessNm && thickness <= kMaxSheetThicknessNm) return {};
+    char buffer[64];
+    std::snprintf(buffer, sizeof buffer, "%.3g nm", thickness);
+    return {{subject, std::string("the sheet is ") + buffer +
+                          " thick (twice its local radius), outside the 5-40 nm of a junctional SR: the segmented "
+                          "class is not a jSR cisterna (specks or a rim of one or two voxels measure about a voxel)"}};
 }
 
 } // namespace myomesh

@@ -14,6 +14,7 @@
 /// curve skeletons: a line), or spheres at equal arc length along each branch of the curve
 /// skeleton's graph, which removes the staircase's uneven thickness; the surface offset is
 /// the wanted half-thickness (jSR) or tube radius (LM T-tubules).
+#include "core/warnings.h"
 #include "model/pqr.h"
 
 #include <openvdb/openvdb.h>
@@ -50,5 +51,17 @@ struct SkeletonPackingOptions {
 /// skeleton voxels. Throws Error(subject) on an empty skeleton or a missing offset.
 PseudoMolecule packSkeleton(const openvdb::BoolGrid& skeleton, const SkeletonPackingOptions& options,
                             const openvdb::BoolGrid* mask = nullptr, const std::string& subject = "skeleton");
+
+/// Sheet thicknesses (nm) a junctional SR can have: tomograms of ventricular myocytes show
+/// 10-30 nm lumens; 5-40 nm allows for the segmentation's voxels and blur.
+inline constexpr double kMinSheetThicknessNm = 5.0, kMaxSheetThicknessNm = 40.0;
+
+/// Warns when a sheet packing's thickness (twice the offset measured from the mask) lies
+/// outside [kMinSheetThicknessNm, kMaxSheetThicknessNm]: a sheet of noise specks measures
+/// about one voxel. Line packings and offsets given as options are not checked.
+/// \param molecule  packSkeleton's result
+/// \param offsetMeasured  whether the offset came from the mask (SkeletonPackingOptions::offsetNm 0)
+/// \param subject  what the warning names (the skeleton's file)
+Warnings sheetThicknessWarnings(const PseudoMolecule& molecule, bool offsetMeasured, const std::string& subject);
 
 } // namespace myomesh

@@ -56,6 +56,7 @@ void runPack(const PackArgs& a, const CommonFlags& flags)
         o.offsetNm = a.offsetNm;
         o.blobbyness = a.blobbyness;
         molecule = packSkeleton(*skeleton, o, mask.get(), a.input);
+        reportWarnings(sheetThicknessWarnings(molecule, mask && !(a.offsetNm > 0.0), a.input));
     }
     writePqr(a.output, molecule, processProvenance());
     nlohmann::json j;
