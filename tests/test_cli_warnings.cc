@@ -1,0 +1,135 @@
+// Doubtful results say so: the plausibility warnings of segmentation, skeletons and sheet
+// packings on inputs the recipes do not fit (a microtubule tomogram read as a dyad, a yeast
+// stack whose default contrast enhancement lifts the cytoplasm), none on the phantoms the
+// recipes do fit, and --strict turning a warning into exit 1 before any mesh is made.
+#include "test_support.h"
+
+#include "segment/segmentation_warnings.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <fstream>
+
+using namespace myomesh::test;
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+json parse(const CommandResult& r)
+{
+    json j = json::parse(r.out, nullptr, false);
+    return j.is_discarded() ? json() : j;
+}
+
+/// Whether one of \p warnings (a --json "warnings" list) has \p subject and \p text in its message.
+bool hasWarning(const json& warnings, const std::string& subject, const std::string& text)
+{
+    for (const json& w : warnings)
+        if (w.value("subject", "").find(subject) != std::string::npos &&
+            w.value("message", "").find(text) != std::string::npos)
+            return true;
+    return false;
+}
+
+} // namespace
+
+TEST(Warnings, LabelPiecesAreFaceConnected)
+{
+    openvdb::initialize();
+    openvdb::Int32Grid labels(0);
+    auto a = labels.getAccessor();
+    for (int i = 0; i < 10; ++i) a.setValueOn(openvdb::Coord(i, 0, 0), 2); // a rod of 10
+    a.setValueOn(openvdb::Coord(20, 20, 20), 2);                            // a speck
+    a.setValueOn(openvdb::Coord(21, 21, 20), 2);                            // diagonal: another speck
+    a.setValueOn(openvdb::Coord(0, 1, 0), 1);                               // another label
+    const std::vector<std::uint64_t> pieces = myomesh::labelPieceSizes(labels, 2);
+    EXPECT_EQ(pieces, (std::vector<std::uint64_t>{10, 1, 1}));
+}
+
+TEST(Warnings, EmDyadPhantomSegmentsWithoutWarnings)
+{
+    for (int seed : {1, 3}) {
+        SCOPED_TRACE(seed);
+        ScratchDir dir;
+        ASSERT_EQ(runMyomesh("phantom em --out " + dir.path() + " --seed " + std::to_string(seed) + " --quiet").exitCode, 0);
+        ASSERT_EQ(runMyomesh("preprocess " + dir.file("image.mrc") + " -o " + dir.file("pre.vdb") + " --quiet").exitCode, 0);
+        const CommandResult fitted = runMyomesh("segment " + dir.file("pre.vdb") + " --preset em-dyad --fit-image " +
+                                                dir.file("image.mrc") + " -o " + dir.file("labels.vdb") + " --json --quiet --strict");
+        EXPECT_EQ(fitted.exitCode, 0) << fitted.err;
+        EXPECT_EQ(parse(fitted)["warnings"], json::array()) << fitted.out;
+        // Without the fit the recipe's rules are not fitted to the tomogram: said, not silent.
+        const CommandResult unfitted = runMyomesh("segment " + dir.file("image.mrc") + " --preset em-dyad -o " +
+                                                  dir.file("raw_labels.vdb") + " --json --quiet");
+        EXPECT_EQ(unfitted.exitCode, 0) << unfitted.err;
+        EXPECT_TRUE(hasWarning(parse(unfitted)["warnings"], "--fit-image", "not fitted")) << unfitted.out;
+        EXPECT_NE(unfitted.err.find("myomesh: warning: --fit-image:"), std::string::npos) << unfitted.err;
+    }
+}
+
+TEST(Warnings, LmPhantomNetworkWithoutWarnings)
+{
+    for (int seed : {1, 4}) {
+        SCOPED_TRACE(seed);
+        ScratchDir dir;
+        ASSERT_EQ(runMyomesh("phantom lm --out " + dir.path() + " --seed " + std::to_string(seed) + " --quiet").exitCode, 0);
+        ASSERT_EQ(runMyomesh("preprocess " + dir.file("image.tif") + " -o " + dir.file("pre.vdb") + " --quiet").exitCode, 0);
+        const CommandResult seg = runMyomesh("segment " + dir.file("pre.vdb") + " --auto-seeds --classes background,ttubule -o " +
+                                             dir.file("labels.vdb") + " --json --quiet --strict");
+        EXPECT_EQ(seg.exitCode, 0) << seg.err;
+        const CommandResult skel = runMyomesh("skeleton " + dir.file("labels.vdb") + " --label 2 -o " + dir.file("skel.vdb") +
+                                              " --json --quiet --strict");
+        EXPECT_EQ(skel.exitCode, 0) << skel.err;
+        EXPECT_EQ(parse(skel)["warnings"], json::array()) << skel.out;
+    }
+}
+
+TEST(Warnings, MicrotubuleTomogramIsNotADyad)
+{
+    const std::string data = sharedDataDir();
+    if (data.empty()) GTEST_SKIP() << "../shared/data is absent";
+    const std::string mt = data + "/cryoet/13pf_MT.tif";
+    ScratchDir dir;
+    // With --strict the run stops at the segmentation: no mesh is made from it.
+    const CommandResult r = runMyomesh("run --preset em-dyad " + mt + " -o " + dir.file("run") + " --quiet --strict");
+    EXPECT_EQ(r.exitCode, 1) << r.err;
+    EXPECT_NE(r.err.find("stage segment: --strict:"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("myomesh: warning: stage segment: ttubule:"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir.file("run/ttubule.off")));
+    EXPECT_FALSE(fs::exists(dir.file("run/ttubule.pqr")));
+    std::ifstream in(dir.file("run/manifest.json"));
+    const json manifest = json::parse(in, nullptr, false);
+    ASSERT_FALSE(manifest.is_discarded());
+    EXPECT_TRUE(hasWarning(manifest["warnings"], "ttubule", "of the image")) << manifest["warnings"];
+    EXPECT_TRUE(hasWarning(manifest["warnings"], "jsr", "pieces")) << manifest["warnings"];
+    std::ifstream report(dir.file("run/report.md"));
+    const std::string text((std::istreambuf_iterator<char>(report)), std::istreambuf_iterator<char>());
+    EXPECT_NE(text.find("## Warnings"), std::string::npos);
+    EXPECT_NE(text.find("**segment** (ttubule)"), std::string::npos) << text.substr(0, 2000);
+}
+
+TEST(Warnings, YeastStackWithDefaultContrastEnhancementIsMostlyForeground)
+{
+    const std::string data = sharedDataDir();
+    if (data.empty()) GTEST_SKIP() << "../shared/data is absent";
+    ScratchDir dir;
+    ASSERT_EQ(runMyomesh("preprocess " + data + "/lm/yeast-mito-01.tif --voxel-size 56,56,200 -o " + dir.file("pre.vdb") +
+                         " --quiet")
+                  .exitCode,
+              0);
+    const CommandResult seg = runMyomesh("segment " + dir.file("pre.vdb") + " --auto-seeds --classes background,ttubule -o " +
+                                         dir.file("labels.vdb") + " --json --quiet");
+    ASSERT_EQ(seg.exitCode, 0) << seg.err;
+    EXPECT_TRUE(hasWarning(parse(seg)["warnings"], "ttubule", "of the image")) << seg.out;
+    const CommandResult skel = runMyomesh("skeleton " + dir.file("labels.vdb") + " --label 2 -o " + dir.file("skel.vdb") +
+                                          " --json --quiet");
+    ASSERT_EQ(skel.exitCode, 0) << skel.err;
+    EXPECT_TRUE(hasWarning(parse(skel)["warnings"], "labels.vdb", "um per um^3")) << skel.out;
+    // --strict: the same command exits 1, after its outputs are written.
+    const CommandResult strict = runMyomesh("skeleton " + dir.file("labels.vdb") + " --label 2 -o " + dir.file("skel2.vdb") +
+                                            " --quiet --strict");
+    EXPECT_EQ(strict.exitCode, 1);
+    EXPECT_NE(strict.err.find("myomesh: error: --strict: 1 warning"), std::string::npos) << strict.err;
+}
