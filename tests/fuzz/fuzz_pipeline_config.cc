@@ -26,7 +26,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     using namespace myomesh_fuzz;
     fuzzOneFile(data, size, ".json", [](const std::string& path) {
         const myomesh::PipelineConfig config = myomesh::readPipelineConfig(path);
-        const nlohmann::json original = nlohmann::json::parse(std::ifstream(path));
+        nlohmann::json original;
+        std::ifstream(path) >> original; // as readPipelineConfig reads it (trailing text is left unread)
         (void)myomesh::pipelineConfigJson(config).dump(2);
         const std::string runDir = "/nonexistent/run";
         for (std::size_t i = 0; i < config.stages.size(); ++i) {
