@@ -3,10 +3,11 @@
 // (pipelineConfigJson) and every stage's arguments and input files. All of it must work or
 // throw myomesh::Error naming the configuration. An accepted configuration must also keep
 // its values (a skip_unless_label label is the one written) and its run-folder paths
-// inside the run folder (no ".." reaches a stage's arguments through "@file" or an output).
+// inside the run folder (no "@file" option or output that, normalized, starts with "..").
 #include "fuzz_support.h"
 #include "pipeline/pipeline_config.h"
 
+#include <filesystem>
 #include <fstream>
 
 namespace {
@@ -14,8 +15,8 @@ namespace {
 void checkInsideRunFolder(const std::string& arg, const std::string& runDir, const std::string& path)
 {
     if (arg.rfind(runDir + "/", 0) != 0) return; // not a run-folder file
-    const std::string rel = "/" + arg.substr(runDir.size() + 1) + "/";
-    if (rel.find("/../") != std::string::npos)
+    const std::filesystem::path rel = std::filesystem::path(arg.substr(runDir.size() + 1)).lexically_normal();
+    if (!rel.empty() && *rel.begin() == "..")
         myomesh_fuzz::contractBroken(path + ": run-folder path '" + arg + "' leaves the run folder");
 }
 
