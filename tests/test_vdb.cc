@@ -148,3 +148,37 @@ TEST(Vdb, VdbPrintShowsNameClassTransformAndProvenance)
     EXPECT_NE(text.find("units: nm"), std::string::npos) << text;
     EXPECT_NE(text.find("3.5"), std::string::npos) << text; // voxel size
 }
+
+TEST(Vdb, ForeignUnitsAreConvertedToNanometres)
+{
+    // A VDB another tool wrote in micrometres: 0.5 um voxels, origin at 2 um.
+    ScratchDir dir;
+    initializeOpenVdb();
+    auto grid = openvdb::FloatGrid::create(0.0f);
+    grid->setName("density");
+    grid->tree().setValue(openvdb::Coord(1, 2, 3), 1.0f);
+    openvdb::math::Transform::Ptr t = openvdb::math::Transform::createLinearTransform(0.5);
+    t->postTranslate(openvdb::Vec3d(2.0, 0.0, 0.0));
+    grid->setTransform(t);
+    grid->insertMeta("units", openvdb::StringMetadata("um"));
+    const std::string path = dir.file("um.vdb");
+    openvdb::io::File(path).write({grid});
+
+    const VolumePtr read = readVdb(path);
+    EXPECT_NEAR(voxelSizeNm(*read).x(), 500.0, 1e-9);
+    EXPECT_NEAR(originNm(*read).x(), 2000.0, 1e-9);
+    EXPECT_EQ(read->getMetadata<openvdb::StringMetadata>("units")->value(), "nm");
+    // Written back, it says nm and keeps the size: 500 nm voxels.
+    writeVdb(*read, dir.file("nm.vdb"));
+    EXPECT_NEAR(voxelSizeNm(*readVdb(dir.file("nm.vdb"))).x(), 500.0, 1e-9);
+
+    grid->insertMeta("units", openvdb::StringMetadata("furlong"));
+    openvdb::io::File(dir.file("bad.vdb")).write({grid});
+    try {
+        readVdb(dir.file("bad.vdb"));
+        FAIL() << "an unknown unit was accepted";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.subject(), dir.file("bad.vdb"));
+        EXPECT_NE(e.problem().find("'furlong'"), std::string::npos) << e.problem();
+    }
+}

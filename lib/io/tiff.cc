@@ -5,6 +5,7 @@
 #include "core/progress.h"
 #include "core/volume.h"
 #include "io/grid_stream_builder.h"
+#include "io/length_unit.h"
 #include "io/write_support.h"
 
 #include <myomesh/version.h>
@@ -98,37 +99,6 @@ std::string trim(const std::string& s)
     return s.substr(a, b - a);
 }
 
-void replaceAll(std::string& s, const std::string& from, const std::string& to)
-{
-    for (std::size_t p = 0; (p = s.find(from, p)) != std::string::npos; p += to.size()) s.replace(p, from.size(), to);
-}
-
-/// Nanometres per unit, or 0 for "pixel", empty and unknown units.
-double unitToNm(std::string unit)
-{
-    unit = trim(unit);
-    // Escapes ImageJ/tifffile (\u00B5) and XML (&#181;) use for micro and angstrom signs.
-    for (const char* micro : {"\\u00B5", "\\u00b5", "\\u03BC", "\\u03bc", "&#181;", "&#xB5;", "&#xb5;", "&#956;",
-                              "&micro;", "\xCE\xBC" /* greek mu */})
-        replaceAll(unit, micro, "\xC2\xB5");
-    for (const char* ang : {"\\u00C5", "\\u00c5", "\\u212B", "\\u212b", "&#197;", "&#xC5;", "&#xc5;", "&#8491;",
-                            "\xE2\x84\xAB" /* angstrom sign */, "\xC3\xA5" /* small a ring */})
-        replaceAll(unit, ang, "\xC3\x85");
-    std::string u;
-    for (char c : unit) u += char(std::tolower(static_cast<unsigned char>(c)));
-    if (u == "nm" || u == "nanometer" || u == "nanometers" || u == "nanometre" || u == "nanometres") return 1.0;
-    if (u == "um" || u == "\xC2\xB5m" || u == "micron" || u == "microns" || u == "micrometer" ||
-        u == "micrometers" || u == "micrometre" || u == "micrometres")
-        return 1e3;
-    if (u == "mm" || u == "millimeter" || u == "millimeters" || u == "millimetre" || u == "millimetres") return 1e6;
-    if (u == "cm" || u == "centimeter" || u == "centimeters" || u == "centimetre" || u == "centimetres") return 1e7;
-    if (u == "m" || u == "meter" || u == "meters" || u == "metre" || u == "metres") return 1e9;
-    if (u == "a" || u == "\xC3\x85" || u == "angstrom" || u == "angstroms" || u == "\xC3\x85ngstr\xC3\xB6m") return 0.1;
-    if (u == "pm" || u == "picometer" || u == "picometers" || u == "picometre" || u == "picometres") return 1e-3;
-    if (u == "inch" || u == "inches" || u == "in") return 2.54e7;
-    return 0.0; // pixel, none, unknown
-}
-
 bool isImageJDescription(const std::string& d) { return d.compare(0, 7, "ImageJ=") == 0; }
 bool isOmeDescription(const std::string& d) { return d.find("<OME") != std::string::npos; }
 
@@ -207,7 +177,7 @@ TiffSpacing parseOmeSpacing(const std::string& description)
         const auto number = parseNumber(*value);
         if (!number || *number <= 0.0) continue;
         const auto unit = xmlAttribute(pixels, std::string("PhysicalSize") + axes[a] + "Unit");
-        const double factor = unit ? unitToNm(*unit) : 1e3; // OME default: micrometre
+        const double factor = unit ? lengthUnitToNm(*unit) : 1e3; // OME default: micrometre
         if (factor <= 0.0) continue;
         size[a] = *number * factor;
     }
@@ -237,12 +207,12 @@ TiffSpacing parseTiffSpacing(const std::string& description, double xResolution,
         return std::make_pair(roundSignificant(x, 7), roundSignificant(y, 7));
     };
     if (isImageJDescription(description)) {
-        const double f = unitToNm(imageJValue(description, "unit").value_or(""));
+        const double f = lengthUnitToNm(imageJValue(description, "unit").value_or(""));
         if (f > 0.0) {
             const auto yunit = imageJValue(description, "yunit");
             const auto zunit = imageJValue(description, "zunit");
-            const double fy = (yunit && unitToNm(*yunit) > 0.0) ? unitToNm(*yunit) : f;
-            const double fz = (zunit && unitToNm(*zunit) > 0.0) ? unitToNm(*zunit) : f;
+            const double fy = (yunit && lengthUnitToNm(*yunit) > 0.0) ? lengthUnitToNm(*yunit) : f;
+            const double fz = (zunit && lengthUnitToNm(*zunit) > 0.0) ? lengthUnitToNm(*zunit) : f;
             const auto [x, y] = fromResolution(f, fy);
             const auto spacing = parseNumber(imageJValue(description, "spacing").value_or(""));
             // ImageJ's default pixel depth is 1 unit.

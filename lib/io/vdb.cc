@@ -2,10 +2,14 @@
 
 #include "core/atomic_output.h"
 #include "core/error.h"
+#include "core/progress.h"
+#include "io/length_unit.h"
+#include "io/write_support.h"
 
 #include <openvdb/io/File.h>
 #include <openvdb/tools/ValueTransformer.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <filesystem>
 #include <fstream>
@@ -164,8 +168,36 @@ openvdb::GridPtrVecPtr openAndReadAll(const std::string& path)
     }
 }
 
+/// Transforms in another length unit (a `units` metadata of "um", "mm", "A", ...: other tools
+/// write VDBs in micrometres) scaled to nm, so that 0.5 um voxels are not read as 0.5 nm.
+void convertUnitsToNm(openvdb::GridBase& grid, const std::string& path)
+{
+    const auto units = grid.getMetadata<openvdb::StringMetadata>(meta::kUnits);
+    if (!units) {
+        // Microscopy voxels are 0.1 nm (cryo-EM) to a few um: a smaller one without a unit
+        // is most likely in um or mm.
+        const openvdb::Vec3d voxel = grid.transform().voxelSize();
+        const double smallest = std::min({voxel.x(), voxel.y(), voxel.z()});
+        if (smallest < 0.1)
+            note(path + ": grid '" + grid.getName() + "' states no units and its voxel is " +
+                 io_detail::formatNumber(smallest) + ", read as nm; if the file is in um, give --voxel-size in nm");
+        return;
+    }
+    const double nmPerUnit = lengthUnitToNm(units->value());
+    if (nmPerUnit == 0.0)
+        throw Error(path, "grid '" + grid.getName() + "' has units '" + units->value() +
+                              "', not a length unit myomesh knows (nm, um, mm, cm, m, Angstrom, pm)");
+    if (nmPerUnit == 1.0) return;
+    grid.transform().postScale(nmPerUnit);
+    grid.insertMeta(meta::kUnits, openvdb::StringMetadata("nm"));
+    grid.insertMeta("units_in_file", openvdb::StringMetadata(units->value()));
+    note(path + ": grid '" + grid.getName() + "' is in " + units->value() + ": its transform is scaled by " +
+         io_detail::formatNumber(nmPerUnit) + " to nm");
+}
+
 void finishRead(openvdb::GridBase& grid, const std::string& path, const ReadOptions& options)
 {
+    convertUnitsToNm(grid, path);
     if (options.voxelSizeNm) setVoxelSizeNm(grid, *options.voxelSizeNm);
     if (!grid.getMetadata<openvdb::StringMetadata>(meta::kSourceFile))
         grid.insertMeta(meta::kSourceFile, openvdb::StringMetadata(path));
@@ -180,7 +212,10 @@ std::vector<VolumePtr> readVdbGrids(const std::string& path)
 {
     std::vector<VolumePtr> out;
     const openvdb::GridPtrVecPtr grids = openAndReadAll(path);
-    for (const auto& g : *grids) out.push_back(toMyomeshType(g, path));
+    for (const auto& g : *grids) {
+        out.push_back(toMyomeshType(g, path));
+        convertUnitsToNm(*out.back(), path);
+    }
     return out;
 }
 
@@ -188,8 +223,15 @@ VolumePtr readVdb(const std::string& path, const ReadOptions& options)
 {
     openvdb::GridPtrVecPtr grids = openAndReadAll(path);
     openvdb::GridBase::Ptr chosen;
-    if (options.gridName.empty()) chosen = grids->front();
-    else {
+    if (options.gridName.empty()) {
+        chosen = grids->front();
+        if (grids->size() > 1) {
+            std::string names;
+            for (const auto& g : *grids) names += (names.empty() ? "'" : ", '") + g->getName() + "'";
+            note(path + ": holds " + std::to_string(grids->size()) + " grids (" + names + "); reading the first, '" +
+                 chosen->getName() + "' (choose one with --grid)");
+        }
+    } else {
         std::string names;
         for (const auto& g : *grids) {
             if (g->getName() == options.gridName) chosen = g;
