@@ -86,6 +86,8 @@ public:
     }
     std::uint64_t position() { return std::uint64_t(in_.tellg()); }
     void seek(std::uint64_t pos) { in_.seekg(std::streamoff(pos)); }
+    /// Lengths read from now on must end by \p end (a grid's metadata, before its tree).
+    void limit(std::uint64_t end) { size_ = end; }
     [[noreturn]] void corrupt(const std::string& what) const
     {
         throw Error(path_, "not a readable VDB file: corrupt: " + what);
@@ -96,12 +98,30 @@ private:
     {
         const std::uint64_t here = std::uint64_t(in_.tellg());
         if (!in_ || here > size_ || n > size_ - here)
-            corrupt(std::string(what) + " runs past the end of the file (" + std::to_string(size_) + " bytes)");
+            corrupt(std::string(what) + " runs past byte " + std::to_string(size_) + ", where it must end");
     }
     const std::string& path_;
     std::ifstream& in_;
     std::uint64_t size_;
 };
+
+/// A grid's own metadata (after its compression flags, before its transform and tree) must
+/// lie between its grid offset and its block offset: OpenVDB allocates each string a length
+/// field asks for (a corrupted one asked for 1.9 GB).
+void checkGridMetadata(VdbLayoutReader& r, std::uint32_t version, std::uint64_t gridPos, std::uint64_t blockPos, int g)
+{
+    r.seek(gridPos);
+    r.limit(blockPos);
+    if (version >= openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION) r.skip(4, "a grid's compression flags");
+    const auto count = r.value<std::int32_t>("a grid's metadata");
+    if (count < 0 || std::uint64_t(count) > (blockPos - gridPos) / 12)
+        r.corrupt("grid " + std::to_string(g) + " has a bad metadata count " + std::to_string(count));
+    for (std::int32_t m = 0; m < count; ++m) {
+        r.skipSized("a grid's metadata name");
+        r.skipSized("a grid's metadata type");
+        r.skipSized("a grid's metadata value");
+    }
+}
 
 /// Walks a VDB file's header, metadata and grid descriptors, checking that every length and
 /// offset lies within the file: OpenVDB trusts them, and one corrupted byte in an offset
@@ -144,6 +164,8 @@ void checkVdbLayout(const std::string& path)
             r.corrupt("grid " + std::to_string(g) + " has offsets " + std::to_string(gridPos) + ", " +
                       std::to_string(blockPos) + ", " + std::to_string(endPos) + " outside its place in the file's " +
                       std::to_string(size) + " bytes");
+        checkGridMetadata(r, version, std::uint64_t(gridPos), std::uint64_t(blockPos), g);
+        r.limit(size);
         r.seek(std::uint64_t(endPos));
     }
 }
