@@ -72,7 +72,7 @@ Sidecar readSidecar(const std::string& sidecar)
     if (!in) throw Error(sidecar, "cannot open: " + systemErrorMessage(errno));
     json j;
     try {
-        in >> j;
+        j = json::parse(in); // the whole file: text after the JSON value is an error
     } catch (const json::exception& e) {
         throw Error(sidecar, std::string("not valid JSON: ") + e.what());
     }

@@ -203,7 +203,7 @@ PipelineConfig readPipelineConfig(const std::string& path)
     if (!in) throw Error(path, "cannot open: " + systemErrorMessage(errno));
     json j;
     try {
-        in >> j;
+        j = json::parse(in); // the whole file: text after the JSON value is an error
     } catch (const json::exception& e) {
         throw Error(path, std::string("not valid JSON: ") + e.what());
     }
