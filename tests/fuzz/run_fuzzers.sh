@@ -44,6 +44,7 @@ fi
 
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:allocator_may_return_null=0:detect_stack_use_after_return=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$here/lsan.supp:print_suppressions=0}
 mkdir -p "$out/logs"
 summary=$out/summary.txt
 printf '%-16s %-8s %10s %9s %7s %7s %6s %8s  %s\n' target status execs exec/s cov ft corp rss_mb artifacts | tee "$summary"
