@@ -15,25 +15,32 @@ namespace fs = std::filesystem;
 
 namespace {
 
-/// The command that reads \p path with the reader its extension selects.
-std::string readerCommand(const fs::path& path)
+/// The command that reads \p path with the reader its extension selects, or, for the
+/// fuzz regression corpus, the reader of its target (its folder's name).
+std::string readerCommand(const fs::path& path, const std::string& target = "")
 {
-    const std::string ext = path.extension().string();
+    static const ScratchDir out;
+    const std::string ext = path.extension().string(), file = "'" + path.string() + "'";
     static const std::set<std::string> meshes = {".off", ".obj", ".ply", ".stl", ".vtk"};
-    if (meshes.count(ext)) return "quality '" + path.string() + "' --json --quiet";
-    if (ext == ".pqr") {
-        static const ScratchDir out;
-        return "density '" + path.string() + "' -o " + out.file("density.vdb") + " --quiet";
+    if (target == "seeds_csv" || target == "seeds_json") {
+        // Seeds are read against an image: a small LM phantom, made once.
+        static const bool made =
+            runMyomesh("phantom lm --out " + out.file("lm") + " --dims 24,24,8 --quiet").exitCode == 0;
+        EXPECT_TRUE(made);
+        return "segment " + out.file("lm/image.tif") + " --seeds " + file + " -o " + out.file("labels.vdb") + " --quiet";
     }
-    return "info '" + path.string() + "' --json --quiet";
+    if (target == "pipeline_config") return "run " + file + " -o " + out.file("run") + " --quiet";
+    if (meshes.count(ext)) return "quality " + file + " --json --quiet";
+    if (ext == ".pqr") return "density " + file + " -o " + out.file("density.vdb") + " --quiet";
+    return "info " + file + " --json --quiet";
 }
 
 /// Runs the reader on \p path and checks the error contract: exit 0 with JSON, or exit 1 with
 /// `myomesh: error: <path>: <problem>` (a non-empty problem).
-void expectCleanOutcome(const fs::path& path)
+void expectCleanOutcome(const fs::path& path, const std::string& target = "")
 {
     SCOPED_TRACE(path.string());
-    const CommandResult r = runMyomesh(readerCommand(path));
+    const CommandResult r = runMyomesh(readerCommand(path, target));
     ASSERT_TRUE(r.exitCode == 0 || r.exitCode == 1) << "exit " << r.exitCode << "\n" << r.err;
     if (r.exitCode == 1) {
         const std::string prefix = "myomesh: error: " + path.string() + ": ";
@@ -68,10 +75,14 @@ TEST(CliBadInputs, RegressionCorpusKeepsTheErrorContract)
 {
     const fs::path corpus = fs::path(MYOMESH_SOURCE_DIR) / "tests" / "fuzz" / "regression";
     if (!fs::is_directory(corpus)) GTEST_SKIP() << corpus << " is absent";
-    for (const auto& entry : fs::recursive_directory_iterator(corpus))
-        if (entry.is_regular_file() && entry.path().filename().string()[0] != '.' &&
-            entry.path().extension() != ".md")
-            expectCleanOutcome(entry.path());
+    for (const auto& entry : fs::recursive_directory_iterator(corpus)) {
+        const fs::path& p = entry.path();
+        const std::string target = p.parent_path().filename().string();
+        // A raw reproducer is NAME.raw with its sidecar NAME.raw.json: read through the .raw.
+        const bool sidecar = target == "raw" && p.extension() == ".json";
+        if (entry.is_regular_file() && p.filename().string()[0] != '.' && p.extension() != ".md" && !sidecar)
+            expectCleanOutcome(p, target);
+    }
 }
 
 TEST(CliBadInputs, NonFiniteOptionValuesAreRejected)

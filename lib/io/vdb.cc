@@ -13,6 +13,7 @@
 #include <cerrno>
 #include <filesystem>
 #include <fstream>
+#include <new>
 
 namespace myomesh {
 
@@ -185,6 +186,10 @@ openvdb::GridPtrVecPtr openAndReadAll(const std::string& path)
         return grids;
     } catch (const Error&) {
         throw;
+    } catch (const std::bad_alloc&) {
+        // OpenVDB allocates a compressed block's size as the file states it, unchecked.
+        throw Error(path, "not a readable VDB file: a size in a grid's tree asks for more memory than there is "
+                          "(a corrupt file)");
     } catch (const std::exception& e) {
         throw Error(path, std::string("not a readable VDB file: ") + e.what());
     }
