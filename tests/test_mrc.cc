@@ -8,6 +8,8 @@
 #include "io/mrc.h"
 #include "io/vdb.h"
 
+#include <openvdb/tools/LevelSetSphere.h>
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -292,4 +294,25 @@ TEST(Mrc, HalfFloatConversionIsExactOnRepresentableValues)
     for (float f : {0.0f, 1.0f, -2.5f, 65504.0f, 6.1035156e-05f, 5.9604645e-08f, 0.333251953125f})
         EXPECT_EQ(halfToFloat(floatToHalf(f)), f) << f;
     EXPECT_TRUE(std::isinf(halfToFloat(floatToHalf(1e6f))));
+}
+
+TEST(Mrc, LevelSetHeaderStatisticsPassMrcfileValidate)
+{
+    // A narrow-band level set: inactive voxels inside are -background, outside +background.
+    // The header's min, max, mean and RMS must be those of the values written.
+    if (std::system("/usr/bin/python3 -c 'import mrcfile' >/dev/null 2>&1") != 0)
+        GTEST_SKIP() << "Debian's python3-mrcfile is not installed";
+    ScratchDir dir;
+    initializeOpenVdb();
+    openvdb::FloatGrid::Ptr sphere = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(10.0f, openvdb::Vec3f(0), 1.0f);
+    setVolumeIndexBox(*sphere, openvdb::CoordBBox(openvdb::Coord(-14), openvdb::Coord(14)));
+    const std::string path = dir.file("sphere.mrc");
+    writeMrc(*sphere, path);
+    const MrcHeader h = readMrcHeader(path);
+    EXPECT_FLOAT_EQ(h.dmin, -sphere->background());
+    EXPECT_FLOAT_EQ(h.dmax, sphere->background());
+    EXPECT_LT(h.dmean, 0.9f * sphere->background()); // the inside pulls the mean down
+    const std::string check = "/usr/bin/python3 -c \"import mrcfile, sys; sys.exit(0 if mrcfile.validate(sys.argv[1]) else 1)\" '" +
+                              path + "' >'" + dir.file("validate.txt") + "' 2>&1";
+    EXPECT_EQ(std::system(check.c_str()), 0) << std::ifstream(dir.file("validate.txt")).rdbuf();
 }

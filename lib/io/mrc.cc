@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <memory>
 
 namespace myomesh {
@@ -390,14 +391,9 @@ void writeMrcTyped(const GridT& grid, const std::string& path, const WriteOption
     for (int a = 0; a < 3; ++a) storeField<float>(h, 40 + 4 * a, float(voxel[a] * 10.0 * double(dim[a])));
     for (int a = 0; a < 3; ++a) storeField<float>(h, 52 + 4 * a, 90.0f);
     storeField<std::int32_t>(h, 64, 1); storeField<std::int32_t>(h, 68, 2); storeField<std::int32_t>(h, 72, 3);
-    // Statistics over all voxels written (inactive ones are background).
-    const double total = double(nx) * double(ny) * double(nz);
-    const double inactive = total - double(stats.activeVoxels);
-    const double mean = (stats.mean * double(stats.activeVoxels) + bg * inactive) / total;
-    const double meanSq = ((stats.stddev * stats.stddev + stats.mean * stats.mean) * double(stats.activeVoxels) + bg * bg * inactive) / total;
-    double dmin = stats.activeVoxels ? stats.min : bg, dmax = stats.activeVoxels ? stats.max : bg;
-    if (inactive > 0) { dmin = std::min(dmin, bg); dmax = std::max(dmax, bg); }
-    storeField<float>(h, 76, float(dmin)); storeField<float>(h, 80, float(dmax)); storeField<float>(h, 84, float(mean));
+    // dmin, dmax, dmean and rms (76, 80, 84, 216) are filled in after the data: they are the
+    // statistics of the values written, which for a level set's inactive voxels are -bg
+    // inside and +bg outside, not the background alone.
     storeField<std::int32_t>(h, 88, 1); // space group 1: a volume stack
     storeField<std::int32_t>(h, 92, 0);
     std::memcpy(h + 104, "MRCO", 4);
@@ -407,7 +403,6 @@ void writeMrcTyped(const GridT& grid, const std::string& path, const WriteOption
     for (int a = 0; a < 3; ++a) storeField<float>(h, 196 + 4 * a, float(origin[a] * 10.0));
     std::memcpy(h + 208, "MAP ", 4);
     h[212] = 0x44; h[213] = 0x44; h[214] = 0; h[215] = 0;
-    storeField<float>(h, 216, float(std::sqrt(std::max(0.0, meanSq - mean * mean))));
     // Labels: provenance, 80 characters each, up to 10.
     std::vector<std::string> labels;
     const std::string summary = options.provenance.summary();
@@ -422,6 +417,7 @@ void writeMrcTyped(const GridT& grid, const std::string& path, const WriteOption
     const std::size_t sectionSamples = std::size_t(nx) * std::size_t(ny);
     std::vector<float> values(sectionSamples);
     std::vector<unsigned char> bytes(sectionSamples * sampleBytes(type));
+    double dmin = std::numeric_limits<double>::infinity(), dmax = -dmin, sum = 0.0, sumSquares = 0.0;
     Progress progress("writing " + path, std::size_t(nz));
     for (int k = 0; k < nz; ++k) {
         tbb::parallel_for(tbb::blocked_range<int>(0, ny, 8), [&](const tbb::blocked_range<int>& r) {
@@ -435,8 +431,22 @@ void writeMrcTyped(const GridT& grid, const std::string& path, const WriteOption
         });
         if (std::fwrite(bytes.data(), 1, bytes.size(), f.get()) != bytes.size())
             throw Error(path, "cannot write: " + systemErrorMessage(errno));
+        // In order, in one thread: the same sums for any thread count.
+        const bool integral = type != SampleType::Float32 && type != SampleType::Float16;
+        for (const float written : values) {
+            const double v = integral ? std::round(double(written)) : double(written);
+            dmin = std::min(dmin, v);
+            dmax = std::max(dmax, v);
+            sum += v;
+            sumSquares += v * v;
+        }
         progress.advance();
     }
+    const double total = double(nx) * double(ny) * double(nz), mean = sum / total;
+    storeField<float>(h, 76, float(dmin)); storeField<float>(h, 80, float(dmax)); storeField<float>(h, 84, float(mean));
+    storeField<float>(h, 216, float(std::sqrt(std::max(0.0, sumSquares / total - mean * mean))));
+    if (std::fseek(f.get(), 0, SEEK_SET) != 0 || std::fwrite(h, 1, kHeaderBytes, f.get()) != kHeaderBytes)
+        throw Error(path, "cannot write: " + systemErrorMessage(errno));
     if (std::fclose(f.release()) != 0) throw Error(path, "cannot write: " + systemErrorMessage(errno));
     output.commit();
 }
