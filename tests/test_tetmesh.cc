@@ -855,7 +855,26 @@ TEST(TetmeshFiles, DolfinXmlMcsfMdlReadBack)
             if (k) faceTypes.push_back(k);
     }
     EXPECT_EQ(materials, mesh.regions);
-    EXPECT_EQ(countBy(faceTypes), countBy(mesh.faceMarkers));
+    // FETK takes any nonzero face type for a boundary condition: the inner sphere's faces lie
+    // between two regions (two tetrahedra each) and get 0; the hole's and the bound's keep
+    // their markers.
+    std::map<std::set<int>, int> tetSides;
+    for (const Tetrahedron& t : mesh.tetrahedra)
+        for (int k = 0; k < 4; ++k) {
+            std::set<int> side;
+            for (int j = 0; j < 4; ++j)
+                if (j != k) side.insert(t[j]);
+            ++tetSides[side];
+        }
+    std::vector<int> boundaryMarkers;
+    std::size_t interior = 0;
+    for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
+        const int uses = tetSides[{mesh.faces[f][0], mesh.faces[f][1], mesh.faces[f][2]}];
+        if (uses == 1) boundaryMarkers.push_back(mesh.faceMarkers[f]);
+        else ++interior;
+    }
+    EXPECT_GT(interior, 0u);
+    EXPECT_EQ(countBy(faceTypes), countBy(boundaryMarkers));
 
     // MDL: one object per marker, element counts, coordinates in um.
     const std::string mdl = slurp(dir.file("m.mdl"));

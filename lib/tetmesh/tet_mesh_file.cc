@@ -183,7 +183,10 @@ void checkMesh(const std::string& path, const TetMesh& mesh)
 
 /// For each marked face: a tetrahedron that has it and the local index of the vertex
 /// opposite it (the face's local number in DOLFIN and MC).
-std::vector<std::pair<int, int>> faceCells(const TetMesh& mesh, const std::string& path)
+/// Calls \p visit(face, tetrahedron, local) for each tetrahedron side that is a marked face
+/// (mesh.faces[face]); local k is the side opposite the tetrahedron's vertex k.
+template <typename Visit>
+void forEachMarkedFaceSide(const TetMesh& mesh, Visit&& visit)
 {
     struct Key {
         int a, b, c;
@@ -204,14 +207,22 @@ std::vector<std::pair<int, int>> faceCells(const TetMesh& mesh, const std::strin
     std::unordered_map<Key, int, Hash> wanted; // face -> index in mesh.faces
     wanted.reserve(mesh.faces.size());
     for (std::size_t f = 0; f < mesh.faces.size(); ++f) wanted.emplace(sorted(mesh.faces[f][0], mesh.faces[f][1], mesh.faces[f][2]), static_cast<int>(f));
-    std::vector<std::pair<int, int>> cells(mesh.faces.size(), {-1, -1});
     for (std::size_t t = 0; t < mesh.tetrahedra.size(); ++t) {
         const Tetrahedron& tet = mesh.tetrahedra[t];
         for (int k = 0; k < 4; ++k) {
             const auto it = wanted.find(sorted(tet[(k + 1) % 4], tet[(k + 2) % 4], tet[(k + 3) % 4]));
-            if (it != wanted.end() && cells[it->second].first < 0) cells[it->second] = {static_cast<int>(t), k};
+            if (it != wanted.end()) visit(it->second, static_cast<int>(t), k);
         }
     }
+}
+
+/// For each marked face, the first tetrahedron (in order) that has it and its local side.
+std::vector<std::pair<int, int>> faceCells(const TetMesh& mesh, const std::string& path)
+{
+    std::vector<std::pair<int, int>> cells(mesh.faces.size(), {-1, -1});
+    forEachMarkedFaceSide(mesh, [&](int face, int t, int k) {
+        if (cells[std::size_t(face)].first < 0) cells[std::size_t(face)] = {t, k};
+    });
     for (const auto& c : cells)
         if (c.first < 0) throw Error(path, "a marked face is not a face of any tetrahedron");
     return cells;
@@ -350,9 +361,20 @@ void writeDolfinXml(const std::string& path, const TetMesh& mesh, const TetMeshW
 
 void writeMcsf(const std::string& path, const TetMesh& mesh, const TetMeshWriteOptions& o)
 {
-    const std::vector<std::pair<int, int>> cells = faceCells(mesh, path);
+    // FETK takes every nonzero face type for a boundary condition (odd Dirichlet, even
+    // Neumann): a marked face between two tetrahedra (a membrane inside the domain, the jSR's
+    // against the cytosol) is interior and gets 0; faces on the domain's boundary keep their
+    // marker on their one tetrahedron.
     std::vector<std::array<int, 4>> faceTypes(mesh.tetrahedra.size(), {0, 0, 0, 0});
-    for (std::size_t k = 0; k < mesh.faces.size(); ++k) faceTypes[cells[k].first][cells[k].second] = mesh.faceMarkers[k];
+    std::vector<int> sides(mesh.faces.size(), 0);
+    std::vector<std::pair<int, int>> cells(mesh.faces.size(), {-1, -1});
+    forEachMarkedFaceSide(mesh, [&](int face, int t, int k) {
+        if (sides[std::size_t(face)]++ == 0) cells[std::size_t(face)] = {t, k};
+    });
+    for (std::size_t k = 0; k < mesh.faces.size(); ++k) {
+        if (sides[k] == 0) throw Error(path, "a marked face is not a face of any tetrahedron");
+        if (sides[k] == 1) faceTypes[std::size_t(cells[k].first)][std::size_t(cells[k].second)] = mesh.faceMarkers[k];
+    }
     TextFile f(path);
     f.put(provenanceLines(o.provenance, "%"));
     f.put("\nmcsf_begin=1;\n\n");
