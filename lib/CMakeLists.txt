@@ -17,6 +17,7 @@ add_library(myomesh_io STATIC
   io/mrc.cc
   io/tiff.cc
   io/raw.cc
+  io/check_vdb_layout.cc
   io/length_unit.cc
   io/vdb.cc
   io/volume_file.cc)

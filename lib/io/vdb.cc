@@ -3,6 +3,7 @@
 #include "core/atomic_output.h"
 #include "core/error.h"
 #include "core/progress.h"
+#include "io/check_vdb_layout.h"
 #include "io/length_unit.h"
 #include "io/write_support.h"
 
@@ -59,116 +60,6 @@ VolumePtr toMyomeshType(const openvdb::GridBase::Ptr& grid, const std::string& p
     }
     throw Error(path, "grid '" + grid->getName() + "' has value type " + grid->valueType() +
                           " (myomesh reads float, double, int32, int64, bool and mask grids)");
-}
-
-/// Reads the fields of a VDB file's layout, each checked against the file's length.
-class VdbLayoutReader {
-public:
-    VdbLayoutReader(const std::string& path, std::ifstream& in, std::uint64_t size) : path_(path), in_(in), size_(size) {}
-    template <typename T>
-    T value(const char* what)
-    {
-        T v{};
-        need(sizeof(T), what);
-        in_.read(reinterpret_cast<char*>(&v), sizeof(T));
-        return v;
-    }
-    /// A string (uint32 length, then the bytes) or a metadata value, skipped.
-    void skipSized(const char* what)
-    {
-        const auto n = value<std::uint32_t>(what);
-        need(n, what);
-        in_.seekg(std::streamoff(n), std::ios_base::cur);
-    }
-    void skip(std::uint64_t n, const char* what)
-    {
-        need(n, what);
-        in_.seekg(std::streamoff(n), std::ios_base::cur);
-    }
-    std::uint64_t position() { return std::uint64_t(in_.tellg()); }
-    void seek(std::uint64_t pos) { in_.seekg(std::streamoff(pos)); }
-    /// Lengths read from now on must end by \p end (a grid's metadata, before its tree).
-    void limit(std::uint64_t end) { size_ = end; }
-    [[noreturn]] void corrupt(const std::string& what) const
-    {
-        throw Error(path_, "not a readable VDB file: corrupt: " + what);
-    }
-
-private:
-    void need(std::uint64_t n, const char* what)
-    {
-        const std::uint64_t here = std::uint64_t(in_.tellg());
-        if (!in_ || here > size_ || n > size_ - here)
-            corrupt(std::string(what) + " runs past byte " + std::to_string(size_) + ", where it must end");
-    }
-    const std::string& path_;
-    std::ifstream& in_;
-    std::uint64_t size_;
-};
-
-/// A grid's own metadata (after its compression flags, before its transform and tree) must
-/// lie between its grid offset and its block offset: OpenVDB allocates each string a length
-/// field asks for (a corrupted one asked for 1.9 GB).
-void checkGridMetadata(VdbLayoutReader& r, std::uint32_t version, std::uint64_t gridPos, std::uint64_t blockPos, int g)
-{
-    r.seek(gridPos);
-    r.limit(blockPos);
-    if (version >= openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION) r.skip(4, "a grid's compression flags");
-    const auto count = r.value<std::int32_t>("a grid's metadata");
-    if (count < 0 || std::uint64_t(count) > (blockPos - gridPos) / 12)
-        r.corrupt("grid " + std::to_string(g) + " has a bad metadata count " + std::to_string(count));
-    for (std::int32_t m = 0; m < count; ++m) {
-        r.skipSized("a grid's metadata name");
-        r.skipSized("a grid's metadata type");
-        r.skipSized("a grid's metadata value");
-    }
-}
-
-/// Walks a VDB file's header, metadata and grid descriptors, checking that every length and
-/// offset lies within the file: OpenVDB trusts them, and one corrupted byte in an offset
-/// made it read for 86 s and allocate 4.3 GB before it failed. Files older than format 220
-/// or without grid offsets are left to OpenVDB.
-void checkVdbLayout(const std::string& path)
-{
-    std::error_code ec;
-    const std::uint64_t size = std::filesystem::file_size(path, ec);
-    if (ec) throw Error(path, "cannot open: " + ec.message());
-    std::ifstream in(path, std::ios_base::binary);
-    if (!in) throw Error(path, "cannot open: " + systemErrorMessage(errno));
-    VdbLayoutReader r(path, in, size);
-    if ((r.value<std::int64_t>("the header") & 0xffffffff) != openvdb::OPENVDB_MAGIC)
-        throw Error(path, "not a readable VDB file: no VDB magic number");
-    const auto version = r.value<std::uint32_t>("the header");
-    if (version < openvdb::OPENVDB_FILE_VERSION_SELECTIVE_COMPRESSION) return;
-    r.skip(8, "the header");                 // library major and minor version
-    if (r.value<char>("the header") == 0) return; // no grid offsets: a stream, read in order
-    r.skip(36, "the header");                // UUID
-    const auto metadataCount = r.value<std::int32_t>("the file metadata");
-    if (metadataCount < 0 || std::uint64_t(metadataCount) > size / 12) r.corrupt("bad file metadata count");
-    for (std::int32_t m = 0; m < metadataCount; ++m) {
-        r.skipSized("a metadata name");
-        r.skipSized("a metadata type");
-        r.skipSized("a metadata value");
-    }
-    const auto gridCount = r.value<std::int32_t>("the grid count");
-    if (gridCount < 0 || std::uint64_t(gridCount) > size / 32) r.corrupt("bad grid count " + std::to_string(gridCount));
-    for (std::int32_t g = 0; g < gridCount; ++g) {
-        r.skipSized("a grid name");
-        r.skipSized("a grid type");
-        r.skipSized("a grid's instance parent");
-        const std::uint64_t descriptorEnd = r.position() + 24;
-        const auto gridPos = r.value<std::int64_t>("a grid offset");
-        const auto blockPos = r.value<std::int64_t>("a grid offset");
-        const auto endPos = r.value<std::int64_t>("a grid offset");
-        if (gridPos < std::int64_t(descriptorEnd) || blockPos < gridPos || endPos < blockPos ||
-            std::uint64_t(endPos) > size)
-            r.corrupt("grid " + std::to_string(g) + " has offsets " + std::to_string(gridPos) + ", " +
-                      std::to_string(blockPos) + ", " + std::to_string(endPos) + " outside its place in the file's " +
-                      std::to_string(size) + " bytes");
-        checkGridMetadata(r, version, std::uint64_t(gridPos), std::uint64_t(blockPos), g);
-        r.limit(size);
-        r.seek(std::uint64_t(endPos));
-    }
 }
 
 openvdb::GridPtrVecPtr openAndReadAll(const std::string& path)
