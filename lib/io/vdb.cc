@@ -117,6 +117,7 @@ void finishRead(openvdb::GridBase& grid, const std::string& path, const ReadOpti
 {
     convertUnitsToNm(grid, path);
     if (options.voxelSizeNm) setVoxelSizeNm(grid, *options.voxelSizeNm);
+    checkTransformNm(path, voxelSizeNm(grid), originNm(grid));
     if (!grid.getMetadata<openvdb::StringMetadata>(meta::kSourceFile))
         grid.insertMeta(meta::kSourceFile, openvdb::StringMetadata(path));
     if (!options.modality.empty()) grid.insertMeta(meta::kModality, openvdb::StringMetadata(options.modality));
@@ -133,6 +134,7 @@ std::vector<VolumePtr> readVdbGrids(const std::string& path)
     for (const auto& g : *grids) {
         out.push_back(toMyomeshType(g, path));
         convertUnitsToNm(*out.back(), path);
+        checkTransformNm(path, voxelSizeNm(*out.back()), originNm(*out.back()));
     }
     return out;
 }
