@@ -7,6 +7,7 @@
 #include "io/vdb.h"
 
 #include <openvdb/io/File.h>
+#include <openvdb/tools/LevelSetSphere.h>
 
 #include <gtest/gtest.h>
 
@@ -180,5 +181,72 @@ TEST(Vdb, ForeignUnitsAreConvertedToNanometres)
     } catch (const Error& e) {
         EXPECT_EQ(e.subject(), dir.file("bad.vdb"));
         EXPECT_NE(e.problem().find("'furlong'"), std::string::npos) << e.problem();
+    }
+}
+
+TEST(Vdb, LayoutCheckAcceptsEveryTreeTypeAndCompression)
+{
+    // The walk before OpenVDB reads must accept whatever OpenVDB writes: every value type
+    // myomesh reads (and vec3), half floats, level sets with inactive inside tiles, empty
+    // grids, and each compression setting.
+    ScratchDir dir;
+    initializeOpenVdb();
+    auto floats = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(20.0f, openvdb::Vec3f(3, -40, 7), 1.0f);
+    floats->setName("sphere");
+    auto halves = floats->deepCopy();
+    halves->setName("half");
+    halves->setSaveFloatAsHalf(true);
+    auto doubles = openvdb::DoubleGrid::create(0.5);
+    auto ints = openvdb::Int32Grid::create(0);
+    auto longs = openvdb::Int64Grid::create(0);
+    auto bools = openvdb::BoolGrid::create(false);
+    auto masks = openvdb::MaskGrid::create();
+    auto vectors = openvdb::Vec3SGrid::create();
+    for (int i = 0; i < 300; ++i) {
+        const openvdb::Coord c(i * 7 % 97 - 40, i * 13 % 89, i * 3 - 400);
+        doubles->tree().setValue(c, 0.25 * i);
+        ints->tree().setValue(c, i);
+        longs->tree().setValue(c, std::int64_t(i) << 33);
+        bools->tree().setValue(c, i % 2 == 0);
+        masks->tree().setValueOn(c);
+        vectors->tree().setValue(c, openvdb::Vec3s(float(i), 1.0f, -2.0f));
+    }
+    ints->tree().fill(openvdb::CoordBBox(openvdb::Coord(100), openvdb::Coord(300)), 7); // tiles
+    doubles->setName("d");
+    ints->setName("i");
+    longs->setName("l");
+    bools->setName("b");
+    masks->setName("m");
+    vectors->setName("v");
+    const openvdb::GridPtrVec grids = {floats, halves, doubles, ints, longs, bools, masks, vectors,
+                                       openvdb::FloatGrid::create(1.0f)};
+    const std::uint32_t settings[] = {openvdb::io::COMPRESS_NONE, openvdb::io::COMPRESS_ZIP,
+                                      openvdb::io::COMPRESS_ZIP | openvdb::io::COMPRESS_ACTIVE_MASK,
+                                      openvdb::io::COMPRESS_BLOSC | openvdb::io::COMPRESS_ACTIVE_MASK,
+                                      openvdb::io::COMPRESS_ACTIVE_MASK};
+    for (const std::uint32_t compression : settings) {
+        SCOPED_TRACE(compression);
+        const std::string path = dir.file("all_" + std::to_string(compression) + ".vdb");
+        openvdb::io::File file(path);
+        file.setCompression(compression);
+        file.write(grids);
+        file.close();
+        for (const std::string name : {"sphere", "half", "d", "i", "l", "b", "m"}) {
+            ReadOptions o;
+            o.gridName = name;
+            try {
+                readVdb(path, o);
+            } catch (const std::exception& e) {
+                ADD_FAILURE() << name << ": " << e.what();
+            }
+        }
+        ReadOptions v;
+        v.gridName = "v";
+        try {
+            readVdb(path, v);
+            FAIL() << "a vec3s grid was read as a volume";
+        } catch (const Error& e) {
+            EXPECT_NE(e.problem().find("vec3s"), std::string::npos) << e.problem(); // read, then refused
+        }
     }
 }

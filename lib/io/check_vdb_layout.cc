@@ -176,7 +176,8 @@ public:
     /// Tree::readTopology: a buffer count, then the root (tiles, then children).
     void topology()
     {
-        r_.value<std::int32_t>("a tree's buffer count");
+        // OpenVDB reads one buffer per leaf whatever the count says (with a warning).
+        if (r_.value<std::int32_t>("a tree's buffer count") != 1) fail("a tree whose buffer count is not 1");
         r_.skip(v_.bytes, "a tree's background");
         const auto tiles = r_.value<std::uint32_t>("a root's tile count");
         const auto children = r_.value<std::uint32_t>("a root's child count");
@@ -249,6 +250,7 @@ private:
         const bool maskCompressed = (compression_ & kCompressActiveMask) && metadata != kNoMaskAllValues;
         const std::uint64_t values = maskCompressed ? active : count;
         const std::uint64_t bytes = values * (half_ ? v_.halfBytes : v_.bytes);
+        if (half_ && values == 0) return; // HalfReader reads nothing for no values (HalfWriter wrote nothing)
         if (compression_ & (kCompressBlosc | kCompressZip)) {
             const auto chunk = r_.value<std::int64_t>("a compressed chunk's size");
             if (chunk <= 0) {
