@@ -90,6 +90,9 @@ openvdb::GridPtrVecPtr openAndReadAll(const std::string& path)
 /// write VDBs in micrometres) scaled to nm, so that 0.5 um voxels are not read as 0.5 nm.
 void convertUnitsToNm(openvdb::GridBase& grid, const std::string& path)
 {
+    if (grid[meta::kUnits] && !grid.getMetadata<openvdb::StringMetadata>(meta::kUnits))
+        throw Error(path, "grid '" + grid.getName() + "' has a 'units' metadata of type " + grid[meta::kUnits]->typeName() +
+                              ", not a string naming a length unit");
     const auto units = grid.getMetadata<openvdb::StringMetadata>(meta::kUnits);
     if (!units) {
         // Microscopy voxels are 0.1 nm (cryo-EM) to a few um: a smaller one without a unit
@@ -107,8 +110,10 @@ void convertUnitsToNm(openvdb::GridBase& grid, const std::string& path)
                               "', not a length unit myomesh knows (nm, um, mm, cm, m, Angstrom, pm)");
     if (nmPerUnit == 1.0) return;
     grid.transform().postScale(nmPerUnit);
+    const std::string unitsInFile = units->value();
     grid.insertMeta(meta::kUnits, openvdb::StringMetadata("nm"));
-    grid.insertMeta("units_in_file", openvdb::StringMetadata(units->value()));
+    grid.removeMeta("units_in_file");
+    grid.insertMeta("units_in_file", openvdb::StringMetadata(unitsInFile));
     note(path + ": grid '" + grid.getName() + "' is in " + units->value() + ": its transform is scaled by " +
          io_detail::formatNumber(nmPerUnit) + " to nm");
 }
@@ -118,16 +123,32 @@ void finishRead(openvdb::GridBase& grid, const std::string& path, const ReadOpti
     convertUnitsToNm(grid, path);
     if (options.voxelSizeNm) setVoxelSizeNm(grid, *options.voxelSizeNm);
     checkTransformNm(path, voxelSizeNm(grid), originNm(grid));
-    if (!grid.getMetadata<openvdb::StringMetadata>(meta::kSourceFile))
+    // A foreign file may hold these names with other types, which insertMeta refuses.
+    if (!grid.getMetadata<openvdb::StringMetadata>(meta::kSourceFile)) {
+        grid.removeMeta(meta::kSourceFile);
         grid.insertMeta(meta::kSourceFile, openvdb::StringMetadata(path));
-    if (!options.modality.empty()) grid.insertMeta(meta::kModality, openvdb::StringMetadata(options.modality));
+    }
+    if (!options.modality.empty()) {
+        grid.removeMeta(meta::kModality);
+        grid.insertMeta(meta::kModality, openvdb::StringMetadata(options.modality));
+    }
     if (!grid.getMetadata<openvdb::StringMetadata>(meta::kUnits))
         grid.insertMeta(meta::kUnits, openvdb::StringMetadata("nm"));
 }
 
-} // namespace
+/// What OpenVDB throws after the read (a foreign file's metadata of unexpected types, ...),
+/// as an Error naming the file.
+template <typename Read>
+auto namingTheFile(const std::string& path, Read&& read)
+{
+    try {
+        return read();
+    } catch (const openvdb::Exception& e) {
+        throw Error(path, std::string("not a readable VDB file: ") + e.what());
+    }
+}
 
-std::vector<VolumePtr> readVdbGrids(const std::string& path)
+std::vector<VolumePtr> readAllGrids(const std::string& path)
 {
     std::vector<VolumePtr> out;
     const openvdb::GridPtrVecPtr grids = openAndReadAll(path);
@@ -139,7 +160,7 @@ std::vector<VolumePtr> readVdbGrids(const std::string& path)
     return out;
 }
 
-VolumePtr readVdb(const std::string& path, const ReadOptions& options)
+VolumePtr readChosenGrid(const std::string& path, const ReadOptions& options)
 {
     openvdb::GridPtrVecPtr grids = openAndReadAll(path);
     openvdb::GridBase::Ptr chosen;
@@ -179,6 +200,18 @@ VolumePtr readVdb(const std::string& path, const ReadOptions& options)
     }
     finishRead(*grid, path, options);
     return grid;
+}
+
+} // namespace
+
+std::vector<VolumePtr> readVdbGrids(const std::string& path)
+{
+    return namingTheFile(path, [&] { return readAllGrids(path); });
+}
+
+VolumePtr readVdb(const std::string& path, const ReadOptions& options)
+{
+    return namingTheFile(path, [&] { return readChosenGrid(path, options); });
 }
 
 namespace {
