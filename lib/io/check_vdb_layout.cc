@@ -296,11 +296,19 @@ void checkGrid(LayoutReader& r, const std::string& type, bool instance, std::uin
     if (!layout)
         r.corrupt("grid " + std::to_string(g) + " has type '" + type +
                   "', which myomesh does not read (float, double, int32, int64, vec3, bool and mask grids)");
+    // OpenVDB reads the buffers right after the topology, and the next grid from its own
+    // offset: the writer's offsets are exactly where each part ends, and a reader that
+    // seeks to an offset the file states would walk elsewhere than OpenVDB.
     TreeWalk tree(r, *layout, compression, half, g);
     tree.topology();
-    r.seek(blockPos);
+    if (r.position() != blockPos)
+        r.corrupt("grid " + std::to_string(g) + "'s topology ends at byte " + std::to_string(r.position()) +
+                  ", its buffers are said to start at " + std::to_string(blockPos));
     r.limit(endPos);
     tree.buffers();
+    if (r.position() != endPos)
+        r.corrupt("grid " + std::to_string(g) + "'s buffers end at byte " + std::to_string(r.position()) +
+                  ", the grid is said to end at " + std::to_string(endPos));
 }
 
 } // namespace
