@@ -109,6 +109,42 @@ std::optional<std::uint64_t> fixedMetadataBytes(const std::string& type)
     return std::nullopt;
 }
 
+/// OpenVDB's delayed-load metadata ("__delayedload": a mask byte and a compressed size per
+/// leaf): its readValue allocates for the leaf count and for the uncompressed size that a
+/// blosc header inside states, and reads on past the value when its arrays say so. Each
+/// array is a size (0: raw, 0xFFFFFFFF: absent, else that many blosc bytes) and its data;
+/// a leaf takes at least its 64-byte mask in the file, which bounds the count.
+void checkDelayedLoadMetadata(LayoutReader& r)
+{
+    const auto bytes = r.value<std::uint32_t>("a delayed-load metadata value");
+    if (bytes == 0) return;
+    if (bytes > r.room()) r.corrupt("a delayed-load metadata value runs past its grid");
+    const std::uint64_t end = r.position() + bytes;
+    const auto leaves = r.value<std::uint32_t>("a delayed-load leaf count");
+    if (std::uint64_t(leaves) > r.room() / 64 + 1)
+        r.corrupt("a delayed-load metadata value counts " + std::to_string(leaves) + " leaves");
+    const std::uint64_t elementBytes[2] = {1, 8};
+    for (int array = 0; array < 2; ++array) {
+        const auto stored = r.value<std::uint32_t>("a delayed-load array size");
+        if (array == 1 && stored == 0xffffffffu) break;
+        const std::uint64_t raw = std::uint64_t(leaves) * elementBytes[array];
+        if (stored == 0) {
+            r.skip(raw, "a delayed-load array");
+            continue;
+        }
+        // A blosc buffer: 16-byte header whose bytes 4-7 are the uncompressed size.
+        if (stored < 16) r.corrupt("a delayed-load array of " + std::to_string(stored) + " compressed bytes");
+        r.skip(4, "a delayed-load array's header");
+        const auto uncompressed = r.value<std::uint32_t>("a delayed-load array's header");
+        if (uncompressed != raw)
+            r.corrupt("a delayed-load array that decompresses to " + std::to_string(uncompressed) + " bytes for " +
+                      std::to_string(leaves) + " leaves");
+        r.skip(stored - 8, "a delayed-load array");
+    }
+    if (r.position() > end) r.corrupt("a delayed-load metadata value whose arrays run past it");
+    r.seek(end); // OpenVDB skips what follows the arrays within the value
+}
+
 /// A MetaMap: a count, then name, type and sized value each.
 void skipMetaMap(LayoutReader& r, std::uint64_t room, const char* what)
 {
@@ -119,6 +155,10 @@ void skipMetaMap(LayoutReader& r, std::uint64_t room, const char* what)
         const std::string type = r.sized("a metadata type", true);
         const auto fixed = fixedMetadataBytes(type);
         const std::uint64_t start = r.position();
+        if (type == "__delayedload") {
+            checkDelayedLoadMetadata(r);
+            continue;
+        }
         r.sized("a metadata value");
         if (fixed && r.position() - start - 4 != *fixed)
             r.corrupt("a '" + type + "' metadata value of " + std::to_string(r.position() - start - 4) +
