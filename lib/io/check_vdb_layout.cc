@@ -366,7 +366,11 @@ void checkVdbLayout(const std::string& path)
     const auto version = r.value<std::uint32_t>("the header");
     if (version < openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION) return;
     r.skip(8, "the header");                         // library major and minor version
-    if (r.value<char>("the header") == 0) return;    // no grid offsets: a stream, read in order
+    // Without grid offsets (a stream saved to a file) OpenVDB reads every grid as it opens the
+    // file, with nothing to check the grids against: refused (io::File always writes them).
+    if (r.value<char>("the header") == 0)
+        throw Error(path, "not a readable VDB file: it has no grid offsets (an OpenVDB stream saved as a file); "
+                          "rewrite it with openvdb::io::File (vdb_tool, Houdini and Blender write those)");
     r.skip(36, "the header");                        // UUID
     skipMetaMap(r, size, "the file metadata");
     const auto gridCount = r.value<std::int32_t>("the grid count");

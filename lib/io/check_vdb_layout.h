@@ -14,9 +14,10 @@
 namespace myomesh {
 
 /// \param path  a .vdb file
-/// \throws Error(path, "not a readable VDB file: ...") at the first field that does not fit;
-///         files older than format 220 (no per-grid compression), streams without grid
-///         offsets and instanced grids are left to OpenVDB
+/// \throws Error(path, "not a readable VDB file: ...") at the first field that does not fit,
+///         and for files without grid offsets (OpenVDB streams saved to a file); files older
+///         than format 222 (before node mask compression) and instanced grids' shared trees
+///         are left to OpenVDB
 void checkVdbLayout(const std::string& path);
 
 } // namespace myomesh
