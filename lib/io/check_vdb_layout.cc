@@ -4,14 +4,17 @@
 
 #include <openvdb/openvdb.h>
 
-#include <bitset>
+#include <array>
 #include <cerrno>
 #include <cstdint>
 #include <cstring>
-#include <filesystem>
-#include <fstream>
 #include <optional>
 #include <vector>
+
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 namespace myomesh {
 
@@ -28,11 +31,13 @@ enum : std::int8_t {
     kNoMaskAllValues = 6
 };
 
-/// Reads fields of the file, each checked to end within the current limit.
+/// Reads fields of the file (mapped into memory: the walk visits every node's header, and a
+/// stream's seeks each refilled its buffer, as slow as OpenVDB's whole read), each checked
+/// to end within the current limit.
 class LayoutReader {
 public:
-    LayoutReader(const std::string& path, std::ifstream& in, std::uint64_t size)
-        : path_(path), in_(in), size_(size), limit_(size)
+    LayoutReader(const std::string& path, const unsigned char* data, std::uint64_t size)
+        : path_(path), data_(data), size_(size), limit_(size)
     {
     }
     template <typename T>
@@ -40,7 +45,8 @@ public:
     {
         T v{};
         need(sizeof(T), what);
-        in_.read(reinterpret_cast<char*>(&v), sizeof(T));
+        std::memcpy(&v, data_ + pos_, sizeof(T));
+        pos_ += sizeof(T);
         return v;
     }
     /// A uint32 length, then that many bytes: returned when \p keep, else skipped.
@@ -48,51 +54,85 @@ public:
     {
         const auto n = value<std::uint32_t>(what);
         need(n, what);
-        if (!keep) {
-            in_.seekg(std::streamoff(n), std::ios_base::cur);
-            return {};
-        }
-        std::string s(n, '\0');
-        in_.read(s.data(), std::streamsize(n));
+        std::string s = keep ? std::string(reinterpret_cast<const char*>(data_ + pos_), n) : std::string();
+        pos_ += n;
         return s;
     }
     void skip(std::uint64_t n, const char* what)
     {
         need(n, what);
-        in_.seekg(std::streamoff(n), std::ios_base::cur);
+        pos_ += n;
     }
     /// \p n bytes of a node mask: the number of bits set.
     std::uint64_t maskBitsOn(std::uint64_t n, const char* what)
     {
         need(n, what);
         std::uint64_t on = 0;
-        for (std::uint64_t i = 0; i < n; i += 8) {
-            std::uint64_t word = 0;
-            in_.read(reinterpret_cast<char*>(&word), 8);
-            on += std::bitset<64>(word).count();
+        for (std::uint64_t i = 0; i + 8 <= n; i += 8) {
+            std::uint64_t word;
+            std::memcpy(&word, data_ + pos_ + i, 8);
+            on += std::uint64_t(__builtin_popcountll(word));
         }
+        pos_ += n;
         return on;
     }
-    std::uint64_t position() { return std::uint64_t(in_.tellg()); }
-    void seek(std::uint64_t pos) { in_.seekg(std::streamoff(pos)); }
+    std::uint64_t position() const { return pos_; }
+    void seek(std::uint64_t pos) { pos_ = pos; }
     /// Fields read from now on must end by \p end (a grid's metadata before its tree, ...).
     void limit(std::uint64_t end) { limit_ = std::min(end, size_); }
-    std::uint64_t room() { return limit_ - std::min(limit_, position()); }
+    std::uint64_t room() const { return limit_ - std::min(limit_, pos_); }
     [[noreturn]] void corrupt(const std::string& what) const
     {
         throw Error(path_, "not a readable VDB file: corrupt: " + what);
     }
 
 private:
-    void need(std::uint64_t n, const char* what)
+    void need(std::uint64_t n, const char* what) const
     {
-        const std::uint64_t here = std::uint64_t(in_.tellg());
-        if (!in_ || here > limit_ || n > limit_ - here)
+        if (pos_ > limit_ || n > limit_ - pos_)
             corrupt(std::string(what) + " runs past byte " + std::to_string(limit_) + ", where it must end");
     }
     const std::string& path_;
-    std::ifstream& in_;
-    std::uint64_t size_, limit_;
+    const unsigned char* data_;
+    std::uint64_t size_, limit_, pos_ = 0;
+};
+
+/// The file mapped read-only for the walk; unmapped when it ends.
+class MappedFile {
+public:
+    explicit MappedFile(const std::string& path)
+    {
+        const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+        if (fd < 0) throw Error(path, "cannot open: " + systemErrorMessage(errno));
+        struct stat st {};
+        if (::fstat(fd, &st) != 0) {
+            const int err = errno;
+            ::close(fd);
+            throw Error(path, "cannot open: " + systemErrorMessage(err));
+        }
+        size_ = std::uint64_t(st.st_size);
+        if (size_ > 0) {
+            void* p = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd, 0);
+            const int err = errno;
+            ::close(fd);
+            if (p == MAP_FAILED) throw Error(path, "cannot read: " + systemErrorMessage(err));
+            data_ = static_cast<const unsigned char*>(p);
+        } else {
+            ::close(fd);
+        }
+    }
+    ~MappedFile()
+    {
+        if (data_) ::munmap(const_cast<unsigned char*>(data_), size_);
+    }
+    MappedFile(const MappedFile&) = delete;
+    MappedFile& operator=(const MappedFile&) = delete;
+    const unsigned char* data() const { return data_; }
+    std::uint64_t size() const { return size_; }
+
+private:
+    const unsigned char* data_ = nullptr;
+    std::uint64_t size_ = 0;
 };
 
 /// The value size of OpenVDB's fixed-size metadata types: their readValue reads this many
@@ -355,12 +395,9 @@ void checkGrid(LayoutReader& r, const std::string& type, bool instance, std::uin
 
 void checkVdbLayout(const std::string& path)
 {
-    std::error_code ec;
-    const std::uint64_t size = std::filesystem::file_size(path, ec);
-    if (ec) throw Error(path, "cannot open: " + ec.message());
-    std::ifstream in(path, std::ios_base::binary);
-    if (!in) throw Error(path, "cannot open: " + systemErrorMessage(errno));
-    LayoutReader r(path, in, size);
+    const MappedFile file(path);
+    const std::uint64_t size = file.size();
+    LayoutReader r(path, file.data(), size);
     if ((r.value<std::int64_t>("the header") & 0xffffffff) != openvdb::OPENVDB_MAGIC)
         throw Error(path, "not a readable VDB file: no VDB magic number");
     const auto version = r.value<std::uint32_t>("the header");
