@@ -154,6 +154,8 @@ std::optional<std::uint64_t> fixedMetadataBytes(const std::string& type)
 /// blosc header inside states, and reads on past the value when its arrays say so. Each
 /// array is a size (0: raw, 0xFFFFFFFF: absent, else that many blosc bytes) and its data;
 /// a leaf takes at least its 64-byte mask in the file, which bounds the count.
+constexpr std::uint64_t kMaxDelayedLoadPadding = 4096;
+
 void checkDelayedLoadMetadata(LayoutReader& r)
 {
     const auto bytes = r.value<std::uint32_t>("a delayed-load metadata value");
@@ -176,7 +178,8 @@ void checkDelayedLoadMetadata(LayoutReader& r)
         if (stored < 16) r.corrupt("a delayed-load array of " + std::to_string(stored) + " compressed bytes");
         r.skip(4, "a delayed-load array's header");
         const auto uncompressed = r.value<std::uint32_t>("a delayed-load array's header");
-        if (uncompressed != raw)
+        // OpenVDB reserves what the header states (writers pad it a little past the array).
+        if (uncompressed > raw + kMaxDelayedLoadPadding)
             r.corrupt("a delayed-load array that decompresses to " + std::to_string(uncompressed) + " bytes for " +
                       std::to_string(leaves) + " leaves");
         r.skip(stored - 8, "a delayed-load array");
