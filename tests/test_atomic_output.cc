@@ -24,22 +24,9 @@ namespace {
 using myomesh::AtomicOutput;
 using myomesh::Error;
 using myomesh::test::ScratchDir;
+using myomesh::test::readFileBytes;
+using myomesh::test::temporaryFilesIn;
 namespace fs = std::filesystem;
-
-std::string slurp(const std::string& path)
-{
-    std::ifstream in(path, std::ios::binary);
-    std::stringstream s;
-    s << in.rdbuf();
-    return s.str();
-}
-
-std::size_t temporaryFiles(const std::string& folder)
-{
-    std::size_t n = 0;
-    for (const auto& e : fs::directory_iterator(folder)) n += e.path().filename().string().find(".tmp-") != std::string::npos;
-    return n;
-}
 
 /// Lowers this process's file size limit (soft; restored on destruction) with SIGXFSZ ignored,
 /// as main() of myomesh ignores it.
@@ -79,9 +66,9 @@ TEST(AtomicOutput, CommitReplacesTheFileAndLeavesNoTemporary)
     ScratchDir dir;
     const std::string path = dir.file("a.txt");
     myomesh::writeFileAtomically(path, "first\n");
-    EXPECT_EQ(slurp(path), "first\n");
+    EXPECT_EQ(readFileBytes(path), "first\n");
     myomesh::writeFileAtomically(path, "second\n");
-    EXPECT_EQ(slurp(path), "second\n");
+    EXPECT_EQ(readFileBytes(path), "second\n");
     myomesh::writeFileAtomically(dir.file("empty.txt"), "");
     EXPECT_TRUE(fs::exists(dir.file("empty.txt")));
     EXPECT_EQ(fs::file_size(dir.file("empty.txt")), 0u);
@@ -90,7 +77,7 @@ TEST(AtomicOutput, CommitReplacesTheFileAndLeavesNoTemporary)
         std::ofstream(out.temporaryPath()) << "not committed";
     }
     EXPECT_FALSE(fs::exists(dir.file("b.txt")));
-    EXPECT_EQ(temporaryFiles(dir.path()), 0u);
+    EXPECT_EQ(temporaryFilesIn(dir.path()).size(), 0u);
 }
 
 TEST(AtomicOutput, AFailedWriteNamesTheFileAndKeepsTheDestination)
@@ -141,8 +128,8 @@ TEST(AtomicOutput, AFailedWriteNamesTheFileAndKeepsTheDestination)
             EXPECT_NE(e.problem().find(std::strerror(EFBIG)), std::string::npos) << e.problem();
         }
     }
-    EXPECT_EQ(slurp(path), "the old content\n");
-    EXPECT_EQ(temporaryFiles(dir.path()), 0u);
+    EXPECT_EQ(readFileBytes(path), "the old content\n");
+    EXPECT_EQ(temporaryFilesIn(dir.path()).size(), 0u);
     // A write that fits is fine under the same limit.
     {
         FileSizeLimit limit(16 * 1024);
@@ -165,7 +152,7 @@ TEST(AtomicOutput, CommitWithoutATemporaryFileFailsAndKeepsTheDestination)
         EXPECT_EQ(e.subject(), path);
         EXPECT_NE(e.problem().find("cannot write: "), std::string::npos);
     }
-    EXPECT_EQ(slurp(path), "kept\n");
+    EXPECT_EQ(readFileBytes(path), "kept\n");
 }
 
 TEST(AtomicOutput, StaleTemporariesOfDeadProcessesAreRemoved)
@@ -213,7 +200,7 @@ TEST(AtomicOutput, SignalsRemoveTheTemporaryFilesBeingWritten)
         char c = 0;
         ASSERT_EQ(read(ready[0], &c, 1), 1);
         close(ready[0]);
-        EXPECT_EQ(temporaryFiles(dir.path()), 2u);
+        EXPECT_EQ(temporaryFilesIn(dir.path()).size(), 2u);
         kill(pid, sig);
         int status = 0;
         ASSERT_EQ(waitpid(pid, &status, 0), pid);
@@ -222,7 +209,7 @@ TEST(AtomicOutput, SignalsRemoveTheTemporaryFilesBeingWritten)
         if (WIFSIGNALED(status)) {
             EXPECT_EQ(WTERMSIG(status), sig);
         }
-        EXPECT_EQ(temporaryFiles(dir.path()), 0u) << sig;
+        EXPECT_EQ(temporaryFilesIn(dir.path()).size(), 0u) << sig;
         EXPECT_FALSE(fs::exists(dir.file("a.vdb")));
     }
 }

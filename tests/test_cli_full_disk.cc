@@ -22,21 +22,6 @@ CommandResult runWithFileSizeLimit(const std::string& args, int kib)
                     args + "\"");
 }
 
-std::string slurp(const std::string& path)
-{
-    std::ifstream in(path, std::ios::binary);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
-
-std::size_t temporaryFiles(const std::string& folder)
-{
-    std::size_t n = 0;
-    for (const auto& e : fs::directory_iterator(folder)) n += e.path().filename().string().find(".tmp-") != std::string::npos;
-    return n;
-}
-
 /// The fixture's inputs, made once: a small EM phantom, its labels and a closed surface.
 class FullDisk : public ::testing::Test {
 protected:
@@ -70,8 +55,8 @@ protected:
         const CommandResult r = runWithFileSizeLimit(command + " --quiet", 8);
         EXPECT_EQ(r.exitCode, 1) << r.out << r.err;
         EXPECT_NE(r.err.find("myomesh: error: " + output + ": cannot write"), std::string::npos) << r.err;
-        EXPECT_EQ(slurp(output), old);
-        EXPECT_EQ(temporaryFiles(fs::path(output).parent_path().string()), 0u);
+        EXPECT_EQ(readFileBytes(output), old);
+        EXPECT_EQ(temporaryFilesIn(fs::path(output).parent_path().string()).size(), 0u);
     }
 
     static ScratchDir* inputs_;

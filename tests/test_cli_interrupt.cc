@@ -28,32 +28,17 @@ namespace {
 using myomesh::test::CommandResult;
 using myomesh::test::runMyomesh;
 using myomesh::test::ScratchDir;
+using myomesh::test::readFileBytes;
+using myomesh::test::temporaryFilesIn;
 using nlohmann::json;
 namespace fs = std::filesystem;
 
 std::string q(const std::string& s) { return "'" + s + "'"; }
 
-std::string slurp(const std::string& path)
-{
-    std::ifstream in(path, std::ios::binary);
-    std::stringstream s;
-    s << in.rdbuf();
-    return s.str();
-}
-
 json readJson(const std::string& path)
 {
     std::ifstream in(path);
     return json::parse(in, nullptr, false);
-}
-
-/// The hidden temporary files (.NAME.tmp-PID-N) in \p folder.
-std::vector<std::string> temporaryFiles(const std::string& folder)
-{
-    std::vector<std::string> found;
-    for (const auto& e : fs::directory_iterator(folder))
-        if (e.path().filename().string().find(".tmp-") != std::string::npos) found.push_back(e.path().filename().string());
-    return found;
 }
 
 /// One EM phantom per test program.
@@ -176,12 +161,12 @@ TEST(CliRunFullDisk, AWriteThatDoesNotFitEndsTheRunAndTheRerunResumes)
     int status = waitFor(pid);
     ASSERT_TRUE(WIFEXITED(status)) << status;
     EXPECT_EQ(WEXITSTATUS(status), 1);
-    std::string err = slurp(dir.file("err1"));
+    std::string err = readFileBytes(dir.file("err1"));
     EXPECT_TRUE(contains(err, "myomesh: error: stage preprocess: " + out + "/preprocessed.vdb: ")) << err;
     EXPECT_TRUE(contains(err, std::strerror(EFBIG))) << err;
     EXPECT_FALSE(fs::exists(out + "/preprocessed.vdb"));
     EXPECT_FALSE(fs::exists(out + "/preprocess.json"));
-    EXPECT_EQ(temporaryFiles(out), std::vector<std::string>{});
+    EXPECT_EQ(temporaryFilesIn(out), std::vector<std::string>{});
     json manifest = readJson(out + "/manifest.json");
     ASSERT_TRUE(manifest.is_object());
     EXPECT_EQ(manifest["failed_stage"]["name"], "preprocess");
@@ -189,11 +174,11 @@ TEST(CliRunFullDisk, AWriteThatDoesNotFitEndsTheRunAndTheRerunResumes)
     // Without the limit the same command completes.
     pid = startMyomesh(run, dir.file("err2"));
     status = waitFor(pid);
-    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << slurp(dir.file("err2"));
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << readFileBytes(dir.file("err2"));
     manifest = readJson(out + "/manifest.json");
     ASSERT_EQ(manifest["stages"].size(), 14u);
     EXPECT_FALSE(manifest.contains("failed_stage"));
-    const std::string mesh = slurp(out + "/dyad.vtu");
+    const std::string mesh = readFileBytes(out + "/dyad.vtu");
     ASSERT_GT(mesh.size(), limit);
 
     // A changed last stage whose output does not fit: the earlier stages are up to date, the
@@ -204,18 +189,18 @@ TEST(CliRunFullDisk, AWriteThatDoesNotFitEndsTheRunAndTheRerunResumes)
     status = waitFor(pid);
     ASSERT_TRUE(WIFEXITED(status)) << status;
     EXPECT_EQ(WEXITSTATUS(status), 1);
-    err = slurp(dir.file("err3"));
+    err = readFileBytes(dir.file("err3"));
     EXPECT_TRUE(contains(err, "[13/14] jsr_mdl: up to date")) << err;
     EXPECT_TRUE(contains(err, "myomesh: error: stage tetmesh: " + out + "/dyad.vtu: ")) << err;
     EXPECT_TRUE(contains(err, std::strerror(EFBIG))) << err;
-    EXPECT_TRUE(slurp(out + "/dyad.vtu") == mesh) << "dyad.vtu changed";
-    EXPECT_EQ(temporaryFiles(out), std::vector<std::string>{});
+    EXPECT_TRUE(readFileBytes(out + "/dyad.vtu") == mesh) << "dyad.vtu changed";
+    EXPECT_EQ(temporaryFilesIn(out), std::vector<std::string>{});
     EXPECT_EQ(readJson(out + "/manifest.json")["failed_stage"]["name"], "tetmesh");
 
     // The rerun without the limit runs tetmesh alone.
     pid = startMyomesh(changed, dir.file("err4"));
     status = waitFor(pid);
-    err = slurp(dir.file("err4"));
+    err = readFileBytes(dir.file("err4"));
     ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << err;
     EXPECT_TRUE(contains(err, "[1/14] preprocess: up to date")) << err;
     EXPECT_TRUE(contains(err, "[14/14] tetmesh: myomesh tetmesh")) << err;
@@ -228,7 +213,7 @@ TEST(CliRunFullDisk, AWriteThatDoesNotFitEndsTheRunAndTheRerunResumes)
     fs::last_write_time(out + "/jsr.off", fs::file_time_type::clock::now());
     pid = startMyomesh(changed, dir.file("err5"));
     status = waitFor(pid);
-    err = slurp(dir.file("err5"));
+    err = readFileBytes(dir.file("err5"));
     ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << err;
     for (const char* upToDate : {"[10/14] jsr_surface: up to date", "[12/14] ttubule_mdl: up to date"})
         EXPECT_TRUE(contains(err, upToDate)) << upToDate << "\n" << err;
@@ -253,14 +238,14 @@ void interruptAndResume(int sig, bool group, const std::string& stage, int index
         if (fs::exists(out + "/" + stage + ".log")) children = childrenOf(pid);
         if (!children.empty()) break;
         int status = 0;
-        ASSERT_EQ(waitpid(pid, &status, WNOHANG), 0) << "the run ended before " << stage << ":\n" << slurp(dir.file("err1"));
+        ASSERT_EQ(waitpid(pid, &status, WNOHANG), 0) << "the run ended before " << stage << ":\n" << readFileBytes(dir.file("err1"));
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
     ASSERT_FALSE(children.empty()) << "no stage process for " << stage;
     std::this_thread::sleep_for(std::chrono::milliseconds(150)); // into the stage's work
     ASSERT_EQ(kill(group ? -pid : pid, sig), 0);
     const int status = waitFor(pid, 60);
-    const std::string err = slurp(dir.file("err1"));
+    const std::string err = readFileBytes(dir.file("err1"));
     if (sig == SIGKILL) {
         EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) << status;
     } else {
@@ -276,7 +261,7 @@ void interruptAndResume(int sig, bool group, const std::string& stage, int index
         ASSERT_EQ(manifest["stages"].size(), std::size_t(index));
         EXPECT_TRUE(manifest["stages"][index - 1].contains("interrupted"));
         EXPECT_FALSE(manifest.contains("failed_stage"));
-        EXPECT_EQ(temporaryFiles(out), std::vector<std::string>{});
+        EXPECT_EQ(temporaryFilesIn(out), std::vector<std::string>{});
     }
     // No orphan: the stage process ends with `run`, even after a SIGKILL (PR_SET_PDEATHSIG),
     // at once, not when its work is done: it wrote no output.
@@ -299,7 +284,7 @@ void interruptAndResume(int sig, bool group, const std::string& stage, int index
     const auto firstTime = fs::last_write_time(out + "/preprocessed.vdb");
     const pid_t again = startMyomesh(run, dir.file("err2"));
     const int againStatus = waitFor(again);
-    const std::string err2 = slurp(dir.file("err2"));
+    const std::string err2 = readFileBytes(dir.file("err2"));
     ASSERT_TRUE(WIFEXITED(againStatus) && WEXITSTATUS(againStatus) == 0) << err2;
     EXPECT_TRUE(contains(err2, "[1/14] preprocess: up to date")) << err2;
     EXPECT_TRUE(contains(err2, "[" + std::to_string(index) + "/14] " + stage + ": myomesh ")) << err2;
@@ -310,7 +295,7 @@ void interruptAndResume(int sig, bool group, const std::string& stage, int index
     EXPECT_FALSE(manifest["stages"][index - 1].contains("up_to_date"));
     EXPECT_FALSE(manifest.contains("interrupted"));
     EXPECT_FALSE(fs::exists(stale));
-    EXPECT_EQ(temporaryFiles(out), std::vector<std::string>{});
+    EXPECT_EQ(temporaryFilesIn(out), std::vector<std::string>{});
     for (const auto& e : fs::directory_iterator(out)) EXPECT_NE(e.path().extension(), ".stdout") << e.path();
 }
 

@@ -70,4 +70,20 @@ bool fileExists(const std::string& path)
     return fs::exists(path);
 }
 
+std::string readFileBytes(const std::string& path)
+{
+    std::ifstream in(path, std::ios::binary);
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+std::vector<std::string> temporaryFilesIn(const std::string& folder)
+{
+    std::vector<std::string> found;
+    for (const auto& e : fs::directory_iterator(folder))
+        if (e.path().filename().string().find(".tmp-") != std::string::npos) found.push_back(e.path().filename().string());
+    return found;
+}
+
 } // namespace myomesh::test

@@ -1,6 +1,7 @@
 #pragma once
 // Helpers shared by the tests: scratch folders, the real data folder, running the CLI.
 #include <string>
+#include <vector>
 
 namespace myomesh::test {
 
@@ -29,5 +30,12 @@ CommandResult runMyomesh(const std::string& args);
 CommandResult runShell(const std::string& command);
 
 bool fileExists(const std::string& path);
+
+/// The bytes of \p path ("" when it cannot be read).
+std::string readFileBytes(const std::string& path);
+
+/// The hidden temporary files an AtomicOutput makes beside its target (.NAME.tmp-PID-N) in
+/// \p folder, by name.
+std::vector<std::string> temporaryFilesIn(const std::string& folder);
 
 } // namespace myomesh::test
