@@ -195,9 +195,118 @@ TEST(ImproveWarnings, TorusKeepsItsArea)
     for (const Warning& x : w) ADD_FAILURE() << x.message;
 }
 
+/// A capsule (a tube of \p radius and \p length with hemispherical ends) as a contour stack
+/// makes it, the model of ../shared/data/mesh/single-TT.off: slices \p dz apart along z,
+/// a polygon of \p sides per slice, neighbouring polygons joined by needle triangles (dz tall,
+/// a side wide), a fan at each pole. With \p turned, each slice's polygon is turned by a
+/// random fraction of a side (contours traced independently); each point's radius is the
+/// slice's times 1 + \p wobble x a uniform number in [-1, 1] (tracing noise).
+TriangleMesh contourStackCapsule(double radius, double length, double dz, int sides, bool turned, double wobble, unsigned seed)
+{
+    const double pi = 3.14159265358979323846;
+    std::mt19937 random(seed);
+    std::uniform_real_distribution<double> unit(-1.0, 1.0);
+    const int slices = static_cast<int>(std::lround((length + 2 * radius) / dz)) - 1; // poles apart
+    TriangleMesh m;
+    for (int k = 1; k <= slices; ++k) {
+        const double z = -radius + k * dz;
+        const double beyond = z < 0 ? -z : (z > length ? z - length : 0.0);
+        const double rho = std::sqrt(std::max(0.0, radius * radius - beyond * beyond));
+        const double turn = turned ? 0.5 * unit(random) : 0.0;
+        for (int j = 0; j < sides; ++j) {
+            const double angle = 2 * pi * (j + turn) / sides;
+            const double r = rho * (1 + wobble * unit(random));
+            m.vertices.emplace_back(r * std::cos(angle), r * std::sin(angle), z);
+        }
+    }
+    auto at = [&](int k, int j) { return k * sides + (j % sides); };
+    for (int k = 0; k + 1 < slices; ++k)
+        for (int j = 0; j < sides; ++j) {
+            m.triangles.push_back({at(k, j), at(k, j + 1), at(k + 1, j + 1)});
+            m.triangles.push_back({at(k, j), at(k + 1, j + 1), at(k + 1, j)});
+        }
+    const int south = static_cast<int>(m.vertices.size());
+    m.vertices.emplace_back(0, 0, -radius);
+    m.vertices.emplace_back(0, 0, length + radius);
+    for (int j = 0; j < sides; ++j) {
+        m.triangles.push_back({south, at(0, j + 1), at(0, j)});
+        m.triangles.push_back({south + 1, at(slices - 1, j), at(slices - 1, j + 1)});
+    }
+    return m;
+}
+
+TEST(ImproveWarnings, ContourStacksKeepTheirAreaUnlessWrinkled)
+{
+    // Needles 1 nm tall and 10 nm wide, as a contour stack makes them (34 nm radius, 21
+    // sides). Contours aligned slice to slice: the strips between them are flat, the result
+    // keeps its area within 1 %. Contours turned at
+    // random (and traced with noise): a polygon's sides dip 0.4 nm inside its corners, so
+    // neighbouring slices 1 nm apart wrinkle the surface and inflate its area by a sixth;
+    // the improved surface is within 2.5 % of the capsule's true area, and the warning says
+    // the wrinkles are why the area changed.
+    const double radius = 34, length = 300, pi = 3.14159265358979323846;
+    const double polygon = 21 * std::sin(pi / 21) / pi; // an inscribed polygon's share of a circle
+    const double trueArea = polygon * (2 * pi * radius * length + 4 * pi * radius * radius);
+    for (unsigned seed : {1u, 2u, 3u}) {
+        for (const auto& [turned, wobble] : {std::pair{false, 0.0}, std::pair{true, 0.0}, std::pair{true, 0.02}}) {
+            const TriangleMesh input = contourStackCapsule(radius, length, 1.0, 21, turned, wobble, seed);
+            TriangleMesh mesh = input;
+            ImproveOptions options;
+            options.subject = "capsule.off";
+            const ImproveReport report = improveMesh(mesh, options);
+            const MeshQuality before = computeMeshQuality(input), after = computeMeshQuality(mesh);
+            const std::string label = "seed " + std::to_string(seed) + (turned ? ", turned" : "") + ", wobble " + std::to_string(wobble);
+            ASSERT_GT(before.volume, 0.0) << label;
+            ASSERT_LT(before.minAngleDeg, 10.0) << label;
+            const double change = after.area / before.area - 1.0;
+            const Warnings w = improveWarnings(before, after, options, &report);
+            EXPECT_TRUE(report.targetMet) << label;
+            EXPECT_EQ(after.genus, 0) << label;
+            ASSERT_TRUE(report.inputWrinkles) << label;
+            std::printf("%s: input area %+.2f %% of the truth, result %+.2f %%, wrinkles %.2f %%\n", label.c_str(),
+                        100 * (before.area / trueArea - 1), 100 * (after.area / trueArea - 1), 100 * report.inputWrinkles->share);
+            if (!turned) {
+                EXPECT_LT(std::fabs(change), kImproveAreaTolerance) << label;
+                EXPECT_LT(report.inputWrinkles->share, 0.01) << label;
+                for (const Warning& x : w) ADD_FAILURE() << label << ": " << x.message;
+            } else {
+                EXPECT_GT(before.area, 1.1 * trueArea) << label;
+                EXPECT_NEAR(after.area, trueArea, 0.025 * trueArea) << label;
+                // The wrinkles hold the area that went (within a third of it).
+                EXPECT_NEAR(report.inputWrinkles->share, -change, -change / 3) << label;
+                for (const Warning& x : w) std::printf("  %s\n", x.message.c_str());
+                ASSERT_EQ(w.size(), 1u) << label;
+                EXPECT_TRUE(contains(w[0].message, "the input is wrinkled finer than")) << w[0].message;
+            }
+        }
+    }
+}
+
+TEST(ImproveWarnings, StayingOnTheInputDepartsLess)
+{
+    // ImproveOptions::stayOnInput: the moves and collapses put their vertices on the input,
+    // so the result departs less from it than the free moves do; on a flat-stripped contour
+    // stack both keep the area within 1 %.
+    for (bool turned : {false, true}) {
+        const TriangleMesh input = contourStackCapsule(34, 300, 1.0, 21, turned, 0.0, 4);
+        TriangleMesh free = input, staying = input;
+        ImproveOptions options;
+        const ImproveReport freeReport = improveMesh(free, options);
+        options.stayOnInput = true;
+        const ImproveReport stayReport = improveMesh(staying, options);
+        EXPECT_LT(stayReport.resultToInput.max, 0.8 * freeReport.resultToInput.max) << turned;
+        if (!turned) {
+            const double area = computeMeshQuality(input).area;
+            EXPECT_NEAR(computeMeshQuality(staying).area, area, kImproveAreaTolerance * area);
+            EXPECT_TRUE(stayReport.targetMet);
+        }
+    }
+}
+
 TEST(ImproveWarnings, RealTTubuleLosesArea)
 {
-    // Issue 26: the defaults cut the area of the GAMer T-tubule by 9.4 % (needle collapses).
+    // Issue 26: the defaults cut the area of the GAMer T-tubule by 9.4 %: it is a contour
+    // stack (slices 1 nm apart) whose contours wobble, and the warning says so.
     const std::string dir = test::sharedDataDir();
     if (dir.empty() || !test::fileExists(dir + "/mesh/single-TT.off")) GTEST_SKIP() << "no shared data";
     const TriangleMesh input = readMesh(dir + "/mesh/single-TT.off");
@@ -212,6 +321,9 @@ TEST(ImproveWarnings, RealTTubuleLosesArea)
     EXPECT_TRUE(contains(w[0].message, "membrane area changed by -9.")) << w[0].message;
     EXPECT_TRUE(contains(w[0].message, "9956 -> ")) << w[0].message;
     EXPECT_TRUE(contains(w[0].message, "needle edges collapsed")) << w[0].message;
+    EXPECT_TRUE(contains(w[0].message, "the input is wrinkled finer than")) << w[0].message;
+    ASSERT_TRUE(report.inputWrinkles);
+    EXPECT_GT(report.inputWrinkles->share, 0.05);
     std::printf("%s: %s\n", w[0].subject.c_str(), w[0].message.c_str());
 }
 

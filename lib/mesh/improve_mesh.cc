@@ -276,6 +276,15 @@ private:
         }
     }
     bool repairIntersections(ImproveReport& report);
+    /// stayOnInput: the point of the input surface nearest \p p (else \p p).
+    Vec3 onInput(const Vec3& p) const { return o_.stayOnInput && inputTree_ ? inputTree_->nearest(p).point : p; }
+    /// After the iterations that need it: the input and its tree go unless the departure
+    /// takes them (keepsInput); above kKeepInputTreeTriangles the tree goes too.
+    void releaseInput()
+    {
+        if (!keepsInput(o_)) input_.reset(), inputTree_.reset();
+        else if (input_->triangles.size() > kKeepInputTreeTriangles) inputTree_.reset();
+    }
 
     /// Piece mode: a vertex of the frozen rim or band (never moved, never removed).
     bool frozen(VH v) const
@@ -496,7 +505,7 @@ std::size_t Improver::collapseNeedles(double shortFactor)
         for (HH h : {best, mesh_.opposite_halfedge_handle(best)}) {
             if (!mesh_.is_collapse_ok(h)) continue;
             const Vec3 from = P(mesh_.from_vertex_handle(h)), to = P(mesh_.to_vertex_handle(h));
-            for (const Vec3& p : {to, 0.5 * (from + to)}) {
+            for (const Vec3& p : {to, onInput(0.5 * (from + to))}) {
                 const double q = collapseQuality(h, p, turnCos, 0.3 * ringSum / ringCount, &oldQ);
                 if (q > bestQ) bestQ = q, bestH = h, bestP = p;
             }
@@ -932,30 +941,39 @@ std::size_t Improver::smoothPass()
                 Vec3 tangential = centroid / k - x;
                 tangential -= OpenMesh::dot(tangential, nrm) * nrm;
                 const int candidates = oldQ < 1.25 ? 2 : 1;
+                // Whether moving v to y keeps every ring triangle's normal within the turn
+                // limit; with one candidate also at 1.25, else *quality gets the ring's worst.
+                auto acceptable = [&](const Vec3& y, double* quality) {
+                    double newQ = std::numeric_limits<double>::max();
+                    for (int i = 0; i < k; ++i) {
+                        const Vec3& b = pos_[rv[i]];
+                        const Vec3& cc = pos_[rv[(i + 1) % k]];
+                        const Vec3 nn = faceCross(y, b, cc);
+                        const double l0 = oldNormal[i].norm(), l1 = nn.norm();
+                        bool ok;
+                        if (!(l1 > 0)) ok = false;
+                        else if (l0 > 1e-6 * (b - cc).sqrnorm()) ok = OpenMesh::dot(nn, oldNormal[i]) >= turnCos * l0 * l1;
+                        else ok = OpenMesh::dot(nn, around) > 0; // sliver before: its normal means nothing
+                        if (!ok) return false;
+                        if (candidates == 1) {
+                            if (!AngleScale::within(y, b, cc, good125)) return false;
+                        } else {
+                            newQ = std::min(newQ, scale_.triangle(y, b, cc));
+                        }
+                    }
+                    *quality = candidates == 1 ? need : newQ; // one candidate: passed the bound test
+                    return true;
+                };
                 double bestQ = -1;
                 Vec3 best = x;
                 for (int cand = 0; cand < candidates; ++cand) {
                     const Vec3& dir = cand == 0 ? disp : tangential;
                     for (double step : {1.0, 0.5, 0.25}) {
-                        const Vec3 y = x + step * dir;
-                        bool ok = true;
-                        double newQ = std::numeric_limits<double>::max();
-                        for (int i = 0; i < k && ok; ++i) {
-                            const Vec3& b = pos_[rv[i]];
-                            const Vec3& cc = pos_[rv[(i + 1) % k]];
-                            const Vec3 nn = faceCross(y, b, cc);
-                            const double l0 = oldNormal[i].norm(), l1 = nn.norm();
-                            if (!(l1 > 0)) ok = false;
-                            else if (l0 > 1e-6 * (b - cc).sqrnorm()) ok = OpenMesh::dot(nn, oldNormal[i]) >= turnCos * l0 * l1;
-                            else ok = OpenMesh::dot(nn, around) > 0; // sliver before: its normal means nothing
-                            if (!ok) break;
-                            // One candidate: the first step that keeps every triangle at 1.25 wins.
-                            if (candidates == 1) ok = AngleScale::within(y, b, cc, good125);
-                            else newQ = std::min(newQ, scale_.triangle(y, b, cc));
-                        }
-                        if (ok && candidates == 1) newQ = need; // passed the bound test
-                        if (ok && newQ >= need && newQ > bestQ) {
+                        const Vec3 y = onInput(x + step * dir);
+                        double newQ = 0;
+                        if (acceptable(y, &newQ) && newQ >= need && newQ > bestQ) {
                             bestQ = newQ, best = y;
+                            // One candidate: the first step that keeps every triangle at 1.25 wins.
                             if (candidates == 1) break;
                         }
                     }
@@ -1144,21 +1162,27 @@ ImproveReport Improver::run()
     report.volumeBefore = volume();
 
     if (o_.refine) report.edgesSplit = refinePass();
-    if (o_.repairSelfIntersections) {
-        if (o_.refine) buildRings(); // else the rings above are the input's
-        // The input's count is needed only at the end: it runs beside the iterations, whose
-        // topology passes leave all but one core idle. Its tree is kept for the departure
-        // (up to kKeepInputTreeTriangles).
+    if (o_.refine) buildRings(); // else the rings above are the input's
+    if (o_.repairSelfIntersections || o_.stayOnInput) {
         input_ = std::make_unique<TriangleMesh>();
         input_->vertices = pos_;
         input_->triangles.assign(faces_.begin(), faces_.end());
-        auto inputCount = std::async(std::launch::async, [this] {
-            auto tree = std::make_unique<TriangleBvh>(*input_);
-            std::vector<std::pair<int, int>> pairs = findSelfIntersections(*input_, *tree);
+    }
+    // The moves need the input's tree from the first iteration on.
+    if (o_.stayOnInput) inputTree_ = std::make_unique<TriangleBvh>(*input_);
+    if (o_.repairSelfIntersections) {
+        // The input's count is needed only at the end: it runs beside the iterations, whose
+        // topology passes leave all but one core idle. Its tree is kept for the departure
+        // (up to kKeepInputTreeTriangles).
+        const TriangleBvh* sharedTree = inputTree_.get();
+        auto inputCount = std::async(std::launch::async, [this, sharedTree] {
+            std::unique_ptr<TriangleBvh> ownTree;
+            if (!sharedTree) ownTree = std::make_unique<TriangleBvh>(*input_);
+            std::vector<std::pair<int, int>> pairs = findSelfIntersections(*input_, sharedTree ? *sharedTree : *ownTree);
             const std::size_t count = pairs.size();
             if (frozenInput_) inputPairs_ = std::move(pairs);
             // Else freed now, not after the iterations.
-            if (keepsInput(o_) && input_->triangles.size() <= kKeepInputTreeTriangles) inputTree_ = std::move(tree);
+            if (ownTree && keepsInput(o_) && input_->triangles.size() <= kKeepInputTreeTriangles) inputTree_ = std::move(ownTree);
             return count;
         });
         // The start to come back to: the input rebuilt, or after refinement a copy (an
@@ -1174,7 +1198,6 @@ ImproveReport Improver::run()
         iterate(report, false);
         const std::size_t found = intersectingPairs().size();
         allowedIntersections_ = intersections_ = inputCount.get();
-        if (!keepsInput(o_)) input_.reset(), inputTree_.reset();
         start.selfIntersectionsBefore = report.selfIntersectionsBefore = allowedIntersections_;
         ImproveReport repaired = report;
         if (found <= allowedIntersections_) {
@@ -1195,6 +1218,7 @@ ImproveReport Improver::run()
     } else {
         iterate(report, false);
     }
+    releaseInput();
     report.selfIntersections = intersections_;
     report.volumeAfter = volume();
     report.targetMet = minQuality(&report.minAngleAfter, &report.maxAngleAfter) >= 1;
@@ -1312,9 +1336,12 @@ ImproveReport improveMesh(TriangleMesh& mesh, const ImproveOptions& options)
         report.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
     if (options.measureDeparture) {
-        if (!inputTree) inputTree = std::make_unique<TriangleBvh>(*input);
-        tbb::parallel_invoke([&] { report.inputToResult = surfaceDeparture(*input, mesh); },
-                             [&] { report.resultToInput = surfaceDeparture(mesh, *inputTree); });
+        std::unique_ptr<TriangleBvh> resultTree;
+        tbb::parallel_invoke([&] { if (!inputTree) inputTree = std::make_unique<TriangleBvh>(*input); },
+                             [&] { resultTree = std::make_unique<TriangleBvh>(mesh); });
+        tbb::parallel_invoke([&] { report.inputToResult = surfaceDeparture(*input, *resultTree); },
+                             [&] { report.resultToInput = surfaceDeparture(mesh, *inputTree); },
+                             [&] { report.inputWrinkles = wrinkleArea(*input, *resultTree); });
     }
     return report;
 }
@@ -1385,7 +1412,21 @@ Warnings improveWarnings(const MeshQuality& before, const MeshQuality& after, co
             }
             if (!causes.empty()) m += " (" + causes + ")";
             m += hausdorff;
-            m += "; try fewer --iterations or lower angle targets (--min-angle, --max-angle)";
+            // A rough input (a contour stack, a noisy segmentation) holds area in wrinkles
+            // finer than triangles within the angle targets: that loss is the why.
+            const bool wrinkled = report && report->inputWrinkles && change < 0.0 &&
+                                  report->inputWrinkles->share >= 0.5 * -change;
+            if (wrinkled) {
+                m += "; the input is wrinkled finer than triangles within the angle targets can follow: its triangles tilt by " +
+                     formatted("%.1f", report->inputWrinkles->meanTiltDeg) +
+                     " deg on average from the result's surface, and flattened onto it they lose " +
+                     formatted("%.1f", 100.0 * report->inputWrinkles->share) +
+                     " % of their area: the result's area is the membrane's at the result's resolution, the "
+                     "input's includes the wrinkles (lower angle targets keep only a little more of them); "
+                     "say which one you report";
+            } else {
+                m += "; try fewer --iterations or lower angle targets (--min-angle, --max-angle)";
+            }
             if (options.coarsen) m += ", a lower --coarsen edge length or no coarsening";
             warnings.push_back({subject, m});
         }

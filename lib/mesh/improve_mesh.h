@@ -9,6 +9,7 @@
 #include "mesh/triangle_mesh.h"
 
 #include <cstddef>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,13 @@ struct ImproveOptions {
     /// than this (keeps the surface from folding onto itself).
     double maxNormalTurnDeg = 30;
 
+    /// Keep the vertices on the input: every smoothing move and collapse puts its vertex on
+    /// the nearest point of the input surface (a tree of its triangles), so the result
+    /// departs less from the input (on contour stacks half the Hausdorff distance), but the
+    /// moves are constrained and on a wrinkled input the angle targets are met less often.
+    /// Off (the default, the paper's): the moves also smooth the surface. Neither keeps the
+    /// area of wrinkles finer than triangles within the targets (ImproveReport::inputWrinkles).
+    bool stayOnInput = false;
     bool preserveVolume = true;    ///< restore the enclosed volume after every pass
     double volumeTolerance = 1e-3; ///< relative; the restore aims at a tenth of it
 
@@ -106,6 +114,10 @@ struct ImproveReport {
     /// From the input's vertices to the result's surface, and from the result's vertices to
     /// the input's surface (nm; when measureDeparture). Not in \c seconds.
     SurfaceDeparture inputToResult, resultToInput;
+    /// The input's area in wrinkles finer than the result follows (wrinkleArea of the input
+    /// against the result; when measureDeparture, whole surfaces only): what the result's
+    /// area lacks when the input is rough at the scale of its triangles.
+    std::optional<WrinkleArea> inputWrinkles;
     /// Slabs: how many were improved (1: the whole surface at once), across which axis, at
     /// which coordinates (nm), the frozen band's half-width (nm) and the largest piece.
     int slabs = 1;

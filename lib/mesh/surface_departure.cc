@@ -131,4 +131,40 @@ SurfaceDeparture surfaceDepartureInSlabs(const TriangleMesh& from, const Triangl
     return summarize(distance);
 }
 
+WrinkleArea wrinkleArea(const TriangleMesh& from, const TriangleBvh& to)
+{
+    WrinkleArea w;
+    if (from.triangles.empty()) return w;
+    if (to.order().empty()) throw Error("mesh", "no triangles to measure the wrinkles against");
+    checkFinite(from);
+    checkTriangleIndices(from, "mesh");
+    const TriangleMesh& target = to.mesh();
+    const std::size_t n = from.triangles.size();
+    std::vector<double> area(n), flattened(n);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            const Triangle& t = from.triangles[i];
+            const Vec3 a = from.vertices[std::size_t(t[0])], b = from.vertices[std::size_t(t[1])], c = from.vertices[std::size_t(t[2])];
+            const Vec3 cross = OpenMesh::cross(b - a, c - a);
+            const double twiceArea = cross.norm();
+            area[i] = 0.5 * twiceArea;
+            flattened[i] = 0;
+            if (!(twiceArea > 0)) continue;
+            const int j = to.nearest((a + b + c) / 3.0).triangle;
+            const Triangle& u = target.triangles[std::size_t(j)];
+            const Vec3 p = target.vertices[std::size_t(u[0])], q = target.vertices[std::size_t(u[1])], s = target.vertices[std::size_t(u[2])];
+            const Vec3 m = OpenMesh::cross(q - p, s - p);
+            const double lm = m.norm();
+            flattened[i] = lm > 0 ? 0.5 * std::fabs(OpenMesh::dot(cross, m)) / lm : area[i];
+        }
+    });
+    double total = 0, kept = 0; // fixed order: the same bits for any thread count
+    for (std::size_t i = 0; i < n; ++i) total += area[i], kept += flattened[i];
+    if (!(total > 0)) return w;
+    const double ratio = std::min(1.0, kept / total);
+    w.share = 1 - ratio;
+    w.meanTiltDeg = std::acos(ratio) * 180 / 3.14159265358979323846;
+    return w;
+}
+
 } // namespace myomesh

@@ -38,4 +38,17 @@ SurfaceDeparture surfaceDeparture(const TriangleMesh& from, const TriangleBvh& t
 SurfaceDeparture surfaceDepartureInSlabs(const TriangleMesh& from, const TriangleMesh& to, int axis,
                                          const std::vector<double>& cuts, double reach);
 
+/// How much of a surface's area lies in wrinkles finer than another surface follows: each
+/// triangle i of \p from (area A_i, unit normal n_i) is compared with the triangle of \p to
+/// nearest its centroid (unit normal m_i). Flattened onto \p to, it keeps A_i |n_i . m_i|.
+struct WrinkleArea {
+    double share = 0;       ///< 1 - sum A_i |n_i . m_i| / sum A_i: the share a flattening loses
+    double meanTiltDeg = 0; ///< arccos(sum A_i |n_i . m_i| / sum A_i), degrees
+};
+/// WrinkleArea of \p from against the surface in the tree \p to; parallel over the triangles
+/// with a fixed-order sum, the same result for any number of threads. Degenerate triangles
+/// (no normal) count with their zero area. Throws Error("mesh", ...) when \p to has no
+/// triangles or \p from has indices out of range or non-finite coordinates.
+WrinkleArea wrinkleArea(const TriangleMesh& from, const TriangleBvh& to);
+
 } // namespace myomesh

@@ -216,6 +216,8 @@ void runImprove(ImproveArgs a, const CommonFlags& flags)
     j["volume_change"] = before.volume != 0.0 ? after.volume / before.volume - 1.0 : 0.0;
     j["departure_nm"] = {{"input_to_result", departureJson(report.inputToResult)},
                          {"result_to_input", departureJson(report.resultToInput)}};
+    if (report.inputWrinkles)
+        j["input_wrinkles"] = {{"area_share", report.inputWrinkles->share}, {"mean_tilt_deg", report.inputWrinkles->meanTiltDeg}};
     j["vertices_per_second"] = report.seconds > 0.0 ? double(before.vertices) * report.iterations / report.seconds : 0.0;
     j["seconds"] = secondsSince(start);
     if (flags.json) printJson(j);
@@ -319,6 +321,8 @@ std::vector<Command> addMeshCommands(CLI::App& app, CommonFlags& flags)
     improve->add_option("-o,--output", i->output, "Improved mesh")->required();
     improve->add_option("--iterations", i->options.maxIterations, "Iteration cap")->capture_default_str();
     improve->add_option("--min-iterations", i->options.minIterations, "Iterations run even when the target is met")->capture_default_str();
+    improve->add_flag("--stay-on-input", i->options.stayOnInput,
+                      "Keep the vertices on the input surface (departs less; the angle targets are harder to meet)");
     improve->add_option("--min-angle", i->options.targetMinAngleDeg, "Target minimum angle (deg)")->capture_default_str();
     improve->add_option("--max-angle", i->options.targetMaxAngleDeg, "Target maximum angle (deg)")->capture_default_str();
     improve->add_option("--feature-angle", i->options.featureAngleDeg, "Ridges (dihedral beyond this, deg) are kept")->capture_default_str();
