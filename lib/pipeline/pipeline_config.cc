@@ -247,9 +247,10 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
             stage("ttubule_density", "density", {"ttubule.pqr"}, "ttubule_density.vdb", {{"fit-to", "@labels.vdb"}, {"label", 1}}),
             stage("jsr_density", "density", {"jsr.pqr"}, "jsr_density.vdb", {{"fit-to", "@labels.vdb"}, {"label", 2}}),
             // The improve stages count their input's self-intersections (beside their work): the
-            // surface stages skip that count.
+            // surface stages skip that count. Each surface's genus is checked against its class's
+            // tunnels in the segmentation (a warning when the model closed or opened some).
             stage("ttubule_surface", "surface", {"ttubule_density.vdb"}, "ttubule_surface.ply",
-                  {{"name", "ttubule"}, {"no-self-intersections", true}}),
+                  {{"name", "ttubule"}, {"no-self-intersections", true}, {"mask", "@labels.vdb"}, {"mask-label", 1}}),
             // Coarsening flat regions to twice the isosurface's mean edge keeps the volume
             // (0.01 %) and the angles and halves TetGen's work: 200 k tetrahedra instead of 325 k.
             stage("ttubule_improve", "improve", {"ttubule_surface.ply"}, "ttubule.off",
@@ -257,7 +258,7 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
             // Where the segmented jSR touches the T-tubule the two blob models overlap; the jSR
             // density fades out near the T-tubule's surface so that TetGen gets them apart.
             stage("jsr_surface", "surface", {"jsr_density.vdb"}, "jsr_surface.ply",
-                  {{"name", "jsr"}, {"outside", "@ttubule.off"}, {"no-self-intersections", true}}),
+                  {{"name", "jsr"}, {"outside", "@ttubule.off"}, {"no-self-intersections", true}, {"mask", "@labels.vdb"}, {"mask-label", 2}}),
             stage("jsr_improve", "improve", {"jsr_surface.ply"}, "jsr.off",
                   {{"name", "jsr"}, {"min-iterations", 3}, {"iterations", 4}, {"coarsen", 0.0}}),
             stage("ttubule_mdl", "convert", {"ttubule.off"}, "ttubule.mdl", {{"name", "ttubule"}}),
@@ -286,7 +287,7 @@ PipelineConfig presetPipeline(const std::string& preset, const std::string& inpu
             stage("density", "density", {"network.pqr"}, "network_density.vdb", {{"voxel-size", 40.0}}),
             // improve counts the isosurface's self-intersections beside its iterations (see em-dyad).
             stage("surface", "surface", {"network_density.vdb"}, "network_surface.ply",
-                  {{"name", "ttubule"}, {"no-self-intersections", true}}),
+                  {{"name", "ttubule"}, {"no-self-intersections", true}, {"mask", "@labels.vdb"}, {"mask-label", 2}}),
             // Coarsening to edges of up to 150 nm where the surface bends by at most 25 degrees
             // (each collapse departs at most 15 nm from the faces it replaces) cuts the paper-sized
             // network's triangles 4.2x and TetGen's time by a third: volume -6e-5, area +0.75 %, mean

@@ -11,7 +11,10 @@
 #include "mesh/improve_warnings.h"
 #include "mesh/mesh_file.h"
 #include "mesh/mesh_quality.h"
+#include "mesh/surface_topology_warnings.h"
 #include "mesh/voxelize_mesh.h"
+#include "skeleton/betti_numbers.h"
+#include "skeleton/read_mask.h"
 
 #include <tbb/parallel_invoke.h>
 
@@ -59,7 +62,8 @@ void printQualityText(const MeshQuality& q, const char* label, bool intersection
 }
 
 struct SurfaceArgs {
-    std::string input, output, name, outside;
+    std::string input, output, name, outside, mask;
+    int maskLabel = -1;
     std::optional<double> iso, targetVolume;
     double adaptivity = 0.0, minComponentFraction = 1e-2;
     bool keepVoids = false, noFit = false, noIntersections = false;
@@ -94,6 +98,12 @@ void runSurface(const SurfaceArgs& a, const CommonFlags& flags)
     tbb::parallel_invoke([&] { writeMesh(a.output, mesh, meshWriteOptions(a.name)); }, [&] { q = computeMeshQuality(mesh, quality); });
     nlohmann::json j = qualityJson(q);
     if (a.noIntersections) j.erase("self_intersections");
+    if (!a.mask.empty()) {
+        // The genus a closed surface of the mask's solid must have: the mask's b1.
+        const BettiNumbers maskBetti = computeBettiNumbers(*readMask(a.mask, a.maskLabel));
+        j["mask_betti"] = maskBetti.asArray();
+        reportWarnings(surfaceTopologyWarnings(q, maskBetti.b1, a.output, a.mask));
+    }
     j["output"] = a.output;
     j["isovalue"] = report.isovalue;
     j["initial_isovalue"] = report.initialIsovalue;
@@ -308,6 +318,8 @@ std::vector<Command> addMeshCommands(CLI::App& app, CommonFlags& flags)
     surface->add_option("--target-volume", s->targetVolume, "Refine the isovalue until the mesh encloses this volume (nm^3)");
     surface->add_flag("--no-fit", s->noFit, "Ignore the target volume the density records (from density --fit-to)");
     surface->add_option("--name", s->name, "Surface name (MDL object, VTK title)");
+    surface->add_option("--mask", s->mask, "Voxel mask the surface models: warn when the surface's genus is not the mask's tunnel count");
+    surface->add_option("--mask-label", s->maskLabel, "Label of the mask's foreground in a label volume");
     surface->add_flag("--no-self-intersections", s->noIntersections,
                       "Skip the self-intersection count (left out of the JSON); improve counts them on its input");
     surface->add_option("--outside", s->outside,
