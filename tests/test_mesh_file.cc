@@ -6,6 +6,7 @@
 #include "test_support.h"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <cmath>
@@ -138,6 +139,7 @@ TEST(MeshFile, TextFormatsRoundTripExactly)
     const TriangleMesh mesh = markedSphere();
     MeshWriteOptions options;
     options.provenance = testProvenance();
+    options.plyDouble = true; // exact; the float default is tested below
     for (const std::string ext : {"off", "obj", "ply", "vtk", "OFF", "Ply"}) {
         const std::string path = dir.file("sphere." + ext);
         writeMesh(path, mesh, options);
@@ -149,6 +151,13 @@ TEST(MeshFile, TextFormatsRoundTripExactly)
         if (storesMarkers) EXPECT_EQ(back.markers, mesh.markers);
         else EXPECT_TRUE(back.markers.empty());
     }
+    // Float PLY (the default): each coordinate is the float nearest to it.
+    writeMesh(dir.file("float.ply"), mesh);
+    const TriangleMesh floats = readMesh(dir.file("float.ply"));
+    expectSameTopology(mesh, floats);
+    EXPECT_EQ(floats.markers, mesh.markers);
+    for (std::size_t i = 0; i < mesh.vertices.size(); ++i)
+        for (int k = 0; k < 3; ++k) EXPECT_EQ(floats.vertices[i][k], double(float(mesh.vertices[i][k]))) << i;
     // Without markers, PLY and VTK write none and read none.
     TriangleMesh plain = mesh;
     plain.markers.clear();
@@ -161,28 +170,44 @@ TEST(MeshFile, TextFormatsRoundTripExactly)
 
 TEST(MeshFile, PlyIsWrittenBinaryLittleEndian)
 {
-    // The header, then 3 doubles a vertex and (count, 3 indices, marker) a face, little-endian.
+    // The header, then 3 floats (or doubles) a vertex and (count, 3 indices, marker) a face,
+    // little-endian.
     test::ScratchDir dir;
     const TriangleMesh mesh = markedSphere();
-    writeMesh(dir.file("sphere.ply"), mesh);
-    const std::string bytes = slurp(dir.file("sphere.ply"));
-    ASSERT_EQ(bytes.rfind("ply\nformat binary_little_endian 1.0\n", 0), 0u);
-    const std::string end = "end_header\n";
-    const std::size_t body = bytes.find(end) + end.size();
-    ASSERT_EQ(bytes.size(), body + 24 * mesh.vertices.size() + 17 * mesh.triangles.size());
-    auto little = [&](std::size_t at, std::size_t size) {
-        std::uint64_t v = 0;
-        for (std::size_t k = 0; k < size; ++k) v |= std::uint64_t(static_cast<unsigned char>(bytes[at + k])) << (8 * k);
-        return v;
-    };
-    const std::uint64_t xBits = little(body + 24 * 5, 8); // vertex 5's x
-    double x;
-    std::memcpy(&x, &xBits, sizeof x);
-    EXPECT_EQ(x, mesh.vertices[5][0]);
-    const std::size_t face = body + 24 * mesh.vertices.size() + 17 * 7; // face 7
-    EXPECT_EQ(little(face, 1), 3u);
-    for (int k = 0; k < 3; ++k) EXPECT_EQ(little(face + 1 + 4 * k, 4), std::uint64_t(mesh.triangles[7][k]));
-    EXPECT_EQ(std::int32_t(little(face + 13, 4)), mesh.markers[7]);
+    for (const bool doubles : {false, true}) {
+        SCOPED_TRACE(doubles ? "double" : "float");
+        MeshWriteOptions options;
+        options.plyDouble = doubles;
+        writeMesh(dir.file("sphere.ply"), mesh, options);
+        const std::string bytes = slurp(dir.file("sphere.ply"));
+        ASSERT_EQ(bytes.rfind("ply\nformat binary_little_endian 1.0\n", 0), 0u);
+        const std::string type = doubles ? "double" : "float";
+        EXPECT_NE(bytes.find("property " + type + " x\nproperty " + type + " y\nproperty " + type + " z\n"), std::string::npos);
+        const std::string end = "end_header\n";
+        const std::size_t body = bytes.find(end) + end.size();
+        const std::size_t vertexBytes = doubles ? 24 : 12;
+        ASSERT_EQ(bytes.size(), body + vertexBytes * mesh.vertices.size() + 17 * mesh.triangles.size());
+        auto little = [&](std::size_t at, std::size_t size) {
+            std::uint64_t v = 0;
+            for (std::size_t k = 0; k < size; ++k) v |= std::uint64_t(static_cast<unsigned char>(bytes[at + k])) << (8 * k);
+            return v;
+        };
+        const std::uint64_t xBits = little(body + vertexBytes * 5, vertexBytes / 3); // vertex 5's x
+        if (doubles) {
+            double x;
+            std::memcpy(&x, &xBits, sizeof x);
+            EXPECT_EQ(x, mesh.vertices[5][0]);
+        } else {
+            const std::uint32_t bits = std::uint32_t(xBits);
+            float x;
+            std::memcpy(&x, &bits, sizeof x);
+            EXPECT_EQ(x, float(mesh.vertices[5][0]));
+        }
+        const std::size_t face = body + vertexBytes * mesh.vertices.size() + 17 * 7; // face 7
+        EXPECT_EQ(little(face, 1), 3u);
+        for (int k = 0; k < 3; ++k) EXPECT_EQ(little(face + 1 + 4 * k, 4), std::uint64_t(mesh.triangles[7][k]));
+        EXPECT_EQ(std::int32_t(little(face + 13, 4)), mesh.markers[7]);
+    }
 }
 
 TEST(MeshFile, EmptyMeshRoundTrips)
@@ -207,7 +232,7 @@ TEST(MeshFile, StlRoundTripWeldsVertices)
     writeMesh(path, mesh, options);
     const std::string bytes = slurp(path);
     ASSERT_EQ(bytes.size(), 84 + 50 * mesh.triangles.size());
-    EXPECT_EQ(bytes.rfind("myomesh 9.8.7: myomesh convert a.vdb b.off", 0), 0u);
+    EXPECT_EQ(bytes.rfind("units: nm; myomesh 9.8.7: myomesh convert a.vdb b.off", 0), 0u);
     const TriangleMesh back = readMesh(path);
     // Corners with equal coordinates become one vertex again.
     ASSERT_EQ(back.vertices.size(), mesh.vertices.size());
@@ -243,7 +268,165 @@ TEST(MeshFile, ProvenanceIsInTheComments)
     std::getline(vtk, line);
     EXPECT_EQ(line, "# vtk DataFile Version 3.0");
     std::getline(vtk, line);
-    EXPECT_EQ(line, "ttubule - " + summary);
+    EXPECT_EQ(line, "name: ttubule; units: nm; " + summary);
+}
+
+TEST(MeshFile, NamesAndUnitsAreRecordedAndReadBack)
+{
+    // Written in um (for Blender: 1 um = 1 unit), read back in nm with the name.
+    test::ScratchDir dir;
+    const TriangleMesh mesh = markedSphere();
+    MeshWriteOptions options;
+    options.provenance = testProvenance();
+    options.surfaceName = "ttubule";
+    options.unit = "um";
+    const std::vector<std::pair<std::string, std::string>> labels = {
+        {"off", "# name: ttubule\n# units: um\n"}, {"obj", "# units: um\no ttubule\n"},
+        {"ply", "comment name: ttubule\ncomment units: um\n"}, {"vtk", "\nname: ttubule; units: um; myomesh 9.8.7"},
+        {"stl", "name: ttubule; units: um; myomesh 9.8.7"}};
+    for (const auto& [ext, label] : labels) {
+        SCOPED_TRACE(ext);
+        const std::string path = dir.file("tt." + ext);
+        writeMesh(path, mesh, options);
+        EXPECT_NE(slurp(path).find(label), std::string::npos);
+        MeshFileInfo info;
+        const TriangleMesh back = readMesh(path, &info);
+        EXPECT_EQ(info.name, "ttubule");
+        EXPECT_EQ(info.unit, "um");
+        ASSERT_EQ(back.vertices.size(), mesh.vertices.size());
+        // Text keeps every digit of x / 1000; PLY and STL hold floats.
+        const double tolerance = ext == "ply" || ext == "stl" ? 2e-4 : 1e-9;
+        double worst = 0;
+        for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+            const Vec3& a = mesh.vertices[i];
+            const Vec3& b = back.vertices[std::size_t(i)];
+            if (ext != "stl") worst = std::max(worst, (a - b).norm());
+        }
+        EXPECT_LT(worst, tolerance);
+        if (ext == "stl") { // welded anew: compare the corners
+            for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
+                for (int c = 0; c < 3; ++c)
+                    worst = std::max(worst, (mesh.vertices[std::size_t(mesh.triangles[t][c])] - back.vertices[std::size_t(back.triangles[t][c])]).norm());
+            EXPECT_LT(worst, tolerance);
+        }
+    }
+    // MDL is in um whatever the unit.
+    writeMesh(dir.file("tt.mdl"), mesh, options);
+    EXPECT_NE(slurp(dir.file("tt.mdl")).find("ttubule POLYGON_LIST"), std::string::npos);
+    // No name given: none recorded (OBJ's object is "surface"), nm stated.
+    MeshWriteOptions plain;
+    for (const char* ext : {"off", "obj", "ply", "vtk", "stl"}) {
+        writeMesh(dir.file(std::string("plain.") + ext), mesh, plain);
+        MeshFileInfo info;
+        readMesh(dir.file(std::string("plain.") + ext), &info);
+        EXPECT_EQ(info.name, std::string(ext) == "obj" ? "surface" : "") << ext;
+        EXPECT_EQ(info.unit, "nm") << ext;
+    }
+    // Other programs' files: OBJ's first o, an ASCII STL's solid name, no unit (nm).
+    spit(dir.file("other.obj"), "# from Blender\no Cube\nv 0 0 0\nv 1 0 0\nv 0 1 0\no Other\nf 1 2 3\n");
+    spit(dir.file("other.stl"), "solid jsr_sheet\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\n"
+                                "endloop\nendfacet\nendsolid jsr_sheet\n");
+    for (const auto& [file, name] : {std::pair<std::string, std::string>{"other.obj", "Cube"}, {"other.stl", "jsr_sheet"}}) {
+        MeshFileInfo info;
+        const TriangleMesh m = readMesh(dir.file(file), &info);
+        EXPECT_EQ(info.name, name) << file;
+        EXPECT_EQ(info.unit, "nm") << file;
+        EXPECT_EQ(m.vertices[1], Vec3(1, 0, 0)) << file;
+    }
+}
+
+/// python3 with meshio (Debian's python3-meshio may sit beside another python3), or "".
+std::string pythonWithMeshio()
+{
+    for (const char* py : {"/usr/bin/python3", "python3"})
+        if (std::system((std::string(py) + " -c 'import meshio' >/dev/null 2>&1").c_str()) == 0) return py;
+    return "";
+}
+
+TEST(MeshFile, MeshioReadsTheExportedUnits)
+{
+    const std::string py = pythonWithMeshio();
+    if (py.empty()) GTEST_SKIP() << "python3 with meshio not found";
+    test::ScratchDir dir;
+    // meshio 5 reads a PLY element's properties one after the other, not interleaved as the
+    // format has them, so it misreads a face marker after the index list: no markers here.
+    TriangleMesh mesh = markedSphere(); // radius 987.65 nm about (0.33, -1234.57, 0.001)
+    mesh.markers.clear();
+    MeshWriteOptions options;
+    options.surfaceName = "ttubule";
+    options.unit = "um";
+    // (meshio reads no legacy VTK POLYDATA.)
+    const std::vector<std::string> exts = {"ply", "obj", "off", "stl"};
+    for (const std::string& ext : exts) writeMesh(dir.file("tt." + ext), mesh, options);
+    const std::string script = dir.file("read.py");
+    spit(script, R"(import json, sys, warnings
+import meshio
+warnings.simplefilter("ignore")
+out = {}
+for ext in sys.argv[2:]:
+    m = meshio.read(sys.argv[1] + "/tt." + ext)
+    out[ext] = {"dtype": str(m.points.dtype), "min": [float(x) for x in m.points.min(axis=0)],
+                "max": [float(x) for x in m.points.max(axis=0)], "triangles": sum(len(b.data) for b in m.cells if b.type == "triangle")}
+print(json.dumps(out))
+)");
+    std::string cmd = py + " " + script + " " + dir.path();
+    for (const std::string& ext : exts) cmd += " " + ext;
+    const test::CommandResult r = test::runShell(cmd);
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    const nlohmann::json j = nlohmann::json::parse(r.out);
+    Vec3 lo(1e300, 1e300, 1e300), hi(-1e300, -1e300, -1e300);
+    for (const Vec3& v : mesh.vertices)
+        for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], v[k]), hi[k] = std::max(hi[k], v[k]);
+    for (const std::string& ext : exts) {
+        SCOPED_TRACE(ext);
+        for (int k = 0; k < 3; ++k) {
+            EXPECT_NEAR(j[ext]["min"][k].get<double>(), lo[k] / 1000, 1e-6);
+            EXPECT_NEAR(j[ext]["max"][k].get<double>(), hi[k] / 1000, 1e-6);
+        }
+        EXPECT_EQ(j[ext]["triangles"], mesh.triangles.size());
+    }
+    EXPECT_EQ(j["ply"]["dtype"], "float32"); // float PLY, as vdb_tool needs
+}
+
+TEST(MeshFile, VdbToolReadsFloatPly)
+{
+    if (std::system("command -v vdb_tool >/dev/null 2>&1") != 0) GTEST_SKIP() << "vdb_tool (Debian libopenvdb-tools) is not installed";
+    test::ScratchDir dir;
+    const TriangleMesh mesh = sphereMesh(Vec3(0, 0, 0), 100, 2);
+    writeMesh(dir.file("s.ply"), mesh);
+    MeshWriteOptions doubles;
+    doubles.plyDouble = true;
+    writeMesh(dir.file("d.ply"), mesh, doubles);
+    // The default converts to a level set; vdb_tool refuses `property double x`.
+    const test::CommandResult ok = test::runShell("vdb_tool -read " + dir.file("s.ply") + " -mesh2ls d=32 -write " + dir.file("s.vdb"));
+    EXPECT_EQ(ok.exitCode, 0) << ok.out << ok.err;
+    EXPECT_TRUE(test::fileExists(dir.file("s.vdb")));
+    const test::CommandResult refused = test::runShell("vdb_tool -read " + dir.file("d.ply") + " -print");
+    EXPECT_NE((refused.out + refused.err).find("invalid vertex property"), std::string::npos) << refused.out << refused.err;
+}
+
+TEST(MeshFile, UnknownUnitsAreErrorsNamingTheFile)
+{
+    test::ScratchDir dir;
+    const TriangleMesh mesh = boxMesh(Vec3(0, 0, 0), Vec3(1, 1, 1));
+    MeshWriteOptions options;
+    options.unit = "furlong";
+    try {
+        writeMesh(dir.file("box.off"), mesh, options);
+        ADD_FAILURE() << "no error for unit 'furlong'";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("box.off"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("unknown unit 'furlong'"), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(test::fileExists(dir.file("box.off")));
+    spit(dir.file("odd.off"), "OFF\n# units: parsec\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+    expectReadError(dir.file("odd.off"), "records units 'parsec'");
+    // A unit that scales past the coordinate bound.
+    spit(dir.file("far.off"), "OFF\n# units: m\n3 1 0\n0 0 0\n1e25 0 0\n0 1 0\n3 0 1 2\n");
+    expectReadError(dir.file("far.off"), "beyond +-1e30");
+    EXPECT_EQ(meshUnitNm("um"), 1000.0);
+    EXPECT_EQ(meshUnitNm("\xC2\xB5m"), 1000.0);
+    EXPECT_EQ(meshUnitNm("pixel"), 0.0);
 }
 
 TEST(MeshFile, ReadsBinaryPly)
@@ -499,8 +682,16 @@ TEST(MeshFile, ReadsTheRealTTubuleMesh)
     EXPECT_EQ(m.triangles.size(), 9956u);
     EXPECT_EQ(m.vertices[0], Vec3(27.68, -54.93, -145.0));
     test::ScratchDir dir;
-    writeMesh(dir.file("tt.ply"), m);
+    MeshWriteOptions doubles;
+    doubles.plyDouble = true;
+    writeMesh(dir.file("tt.ply"), m, doubles);
     const TriangleMesh back = readMesh(dir.file("tt.ply"));
     expectSameTopology(m, back);
     EXPECT_EQ(back.vertices, m.vertices);
+    // Float PLY (the default): within half a float step, 4e-6 nm at 145 nm.
+    writeMesh(dir.file("tt-float.ply"), m);
+    const TriangleMesh floats = readMesh(dir.file("tt-float.ply"));
+    double worst = 0;
+    for (std::size_t i = 0; i < m.vertices.size(); ++i) worst = std::max(worst, (floats.vertices[i] - m.vertices[i]).norm());
+    EXPECT_LT(worst, 1e-5);
 }

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -17,6 +18,7 @@
 #include <string>
 #include <string_view>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
 namespace myomesh {
@@ -794,15 +796,21 @@ TriangleMesh readStlAscii(const std::string& path, const std::string& text)
     return mesh;
 }
 
+/// Binary STL: 80-byte header, uint32 count, 50 bytes per facet. Binary files may start
+/// with "solid" too, so the size decides.
+bool isBinaryStl(const std::string& bytes)
+{
+    if (bytes.size() < 84) return false;
+    const std::uint32_t count =
+        loadBytes<std::uint32_t>(reinterpret_cast<const unsigned char*>(bytes.data()) + 80, !hostLittleEndian());
+    return bytes.size() == 84 + 50 * std::uint64_t(count);
+}
+
 TriangleMesh readStl(const std::string& path, const std::string& bytes)
 {
-    // Binary STL: 80-byte header, uint32 count, 50 bytes per facet. Binary files may start
-    // with "solid" too, so the size decides first.
-    if (bytes.size() >= 84) {
-        const std::uint32_t count = loadBytes<std::uint32_t>(reinterpret_cast<const unsigned char*>(bytes.data()) + 80,
-                                                             !hostLittleEndian());
-        if (bytes.size() == 84 + 50 * std::uint64_t(count)) return readStlBinary(path, bytes, count);
-    }
+    if (isBinaryStl(bytes))
+        return readStlBinary(path, bytes, loadBytes<std::uint32_t>(reinterpret_cast<const unsigned char*>(bytes.data()) + 80,
+                                                                   !hostLittleEndian()));
     std::size_t start = 0;
     while (start < bytes.size() && std::isspace(static_cast<unsigned char>(bytes[start]))) ++start;
     if (bytes.size() - start >= 5 && equalsNoCase(std::string_view(bytes).substr(start, 5), "solid"))
@@ -963,6 +971,117 @@ TriangleMesh readVtk(const std::string& path, const std::string& text)
 }
 
 // ---------------------------------------------------------------------------------------
+// Name and unit labels ("name: ttubule", "units: um"), as the writers record them
+
+std::string_view trimmedView(std::string_view s)
+{
+    while (!s.empty() && std::isspace(static_cast<unsigned char>(s.front()))) s.remove_prefix(1);
+    while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.remove_suffix(1);
+    return s;
+}
+
+/// Takes a "name: X" or "units: X" label from \p text (one comment, or one "; " part of a
+/// title) into \p info.
+void takeLabel(std::string_view text, MeshFileInfo& info)
+{
+    text = trimmedView(text);
+    for (const auto& [key, field] : {std::pair<std::string_view, std::string*>{"name:", &info.name}, {"units:", &info.unit}})
+        if (text.size() > key.size() && text.substr(0, key.size()) == key) {
+            const std::string_view value = trimmedView(text.substr(key.size()));
+            if (!value.empty()) *field = std::string(value);
+        }
+}
+
+/// The labels of a title or header that holds them as "; "-separated parts (VTK, STL).
+void takeLabelParts(std::string_view text, MeshFileInfo& info)
+{
+    for (std::size_t at = 0; at <= text.size();) {
+        const std::size_t end = std::min(text.find("; ", at), text.size());
+        takeLabel(text.substr(at, end - at), info);
+        at = end + 2;
+    }
+}
+
+/// The lines of \p text up to \p stop(line) (exclusive) or the end, with \p visit(line).
+template <typename Visit, typename Stop>
+void forEachLeadingLine(const std::string& text, Stop&& stop, Visit&& visit)
+{
+    for (std::size_t at = 0; at < text.size();) {
+        std::size_t end = text.find('\n', at);
+        if (end == std::string::npos) end = text.size();
+        const std::string_view line = trimmedView(std::string_view(text).substr(at, end - at));
+        if (stop(line)) return;
+        visit(line);
+        at = end + 1;
+    }
+}
+
+/// The labels a mesh file records: OFF and OBJ "# name: X" / "# units: X" comments before
+/// the data (OBJ's name is its first `o`), PLY "comment name: X" header lines, the VTK title
+/// and the STL header ("name: X; units: X; ..."; an ASCII STL's name follows "solid").
+MeshFileInfo readMeshLabels(MeshFormat format, const std::string& bytes)
+{
+    MeshFileInfo info;
+    auto comment = [&](std::string_view line) {
+        if (!line.empty() && line[0] == '#') takeLabel(line.substr(1), info);
+    };
+    switch (format) {
+    case MeshFormat::Off: {
+        bool magicSeen = false; // the labels lie between the "OFF" line and the counts
+        forEachLeadingLine(
+            bytes,
+            [&](std::string_view line) {
+                if (line.empty() || line[0] == '#') return false;
+                if (magicSeen) return true;
+                magicSeen = true;
+                return false;
+            },
+            comment);
+        break;
+    }
+    case MeshFormat::Obj: {
+        bool named = false;
+        forEachLeadingLine(
+            bytes, [](std::string_view line) { return line.size() > 1 && line[0] == 'v' && std::isspace(static_cast<unsigned char>(line[1])); },
+            [&](std::string_view line) {
+                comment(line);
+                if (!named && line.size() > 2 && line[0] == 'o' && std::isspace(static_cast<unsigned char>(line[1]))) {
+                    info.name = std::string(trimmedView(line.substr(2)));
+                    named = true;
+                }
+            });
+        break;
+    }
+    case MeshFormat::Ply:
+        forEachLeadingLine(
+            bytes, [](std::string_view line) { return line == "end_header"; },
+            [&](std::string_view line) {
+                if (line.substr(0, 8) == "comment ") takeLabel(line.substr(8), info);
+            });
+        break;
+    case MeshFormat::Vtk: {
+        const std::size_t a = bytes.find('\n');
+        if (a != std::string::npos) takeLabelParts(std::string_view(bytes).substr(a + 1, bytes.find('\n', a + 1) - a - 1), info);
+        break;
+    }
+    case MeshFormat::Stl: {
+        if (isBinaryStl(bytes)) {
+            const std::string_view header(bytes.data(), 80);
+            takeLabelParts(header.substr(0, std::min(header.find('\0'), header.size())), info);
+        } else {
+            const std::size_t start = bytes.find_first_not_of(" \t\r\n");
+            const std::size_t end = start == std::string::npos ? start : bytes.find('\n', start);
+            if (start != std::string::npos && end != std::string::npos && end > start + 5)
+                info.name = std::string(trimmedView(std::string_view(bytes).substr(start + 5, end - start - 5)));
+        }
+        break;
+    }
+    default: break;
+    }
+    return info;
+}
+
+// ---------------------------------------------------------------------------------------
 // Writing
 
 /// Buffered output to a FILE, numbers formatted with std::to_chars (shortest text that
@@ -1043,30 +1162,60 @@ void checkMesh(const std::string& path, const TriangleMesh& mesh)
                 throw Error(path, "cannot write: vertex " + std::to_string(i) + " has a non-finite coordinate");
 }
 
-void writeOff(TextWriter& out, const TriangleMesh& mesh, const MeshWriteOptions& options)
+/// A vertex in the export unit: the mesh's nm divided by \p nmPerUnit (exact for 1).
+inline Vec3 exported(const Vec3& v, double nmPerUnit) { return nmPerUnit == 1.0 ? v : v / nmPerUnit; }
+
+/// The labels readMesh reads back, one per comment line: "name: X" (when known), "units: X".
+std::string labelComments(const char* prefix, const MeshWriteOptions& options)
+{
+    std::string s;
+    if (!options.surfaceName.empty()) s += prefix + ("name: " + oneLine(options.surfaceName)) + "\n";
+    return s + prefix + "units: " + options.unit + "\n";
+}
+
+/// The labels as "; "-separated parts, then the provenance summary (VTK title, STL header).
+std::string labelParts(const MeshWriteOptions& options)
+{
+    std::string s = options.surfaceName.empty() ? "" : "name: " + oneLine(options.surfaceName) + "; ";
+    return s + "units: " + options.unit + "; " + oneLine(options.provenance.summary());
+}
+
+void writeOff(TextWriter& out, const TriangleMesh& mesh, const MeshWriteOptions& options, double nmPerUnit)
 {
     out << "OFF\n# " << oneLine(options.provenance.summary()) << "\n# " << options.provenance.toJson() << "\n";
+    out << labelComments("# ", options);
     out << mesh.vertices.size() << ' ' << mesh.triangles.size() << " 0\n";
-    for (const Vec3& v : mesh.vertices) out << v[0] << ' ' << v[1] << ' ' << v[2] << '\n';
+    for (const Vec3& p : mesh.vertices) {
+        const Vec3 v = exported(p, nmPerUnit);
+        out << v[0] << ' ' << v[1] << ' ' << v[2] << '\n';
+    }
     for (const Triangle& t : mesh.triangles) out << "3 " << t[0] << ' ' << t[1] << ' ' << t[2] << '\n';
 }
 
-void writeObj(TextWriter& out, const TriangleMesh& mesh, const MeshWriteOptions& options)
+void writeObj(TextWriter& out, const TriangleMesh& mesh, const MeshWriteOptions& options, double nmPerUnit)
 {
     out << "# " << oneLine(options.provenance.summary()) << "\n# " << options.provenance.toJson() << "\n";
-    out << "o " << oneLine(options.surfaceName) << '\n';
-    for (const Vec3& v : mesh.vertices) out << "v " << v[0] << ' ' << v[1] << ' ' << v[2] << '\n';
+    out << "# units: " << options.unit << "\n";
+    // The object's name is the name Blender and Houdini give the imported object.
+    out << "o " << (options.surfaceName.empty() ? std::string("surface") : oneLine(options.surfaceName)) << '\n';
+    for (const Vec3& p : mesh.vertices) {
+        const Vec3 v = exported(p, nmPerUnit);
+        out << "v " << v[0] << ' ' << v[1] << ' ' << v[2] << '\n';
+    }
     for (const Triangle& t : mesh.triangles) out << "f " << t[0] + 1 << ' ' << t[1] + 1 << ' ' << t[2] + 1 << '\n';
 }
 
-void writeVtk(TextWriter& out, const TriangleMesh& mesh, const MeshWriteOptions& options)
+void writeVtk(TextWriter& out, const TriangleMesh& mesh, const MeshWriteOptions& options, double nmPerUnit)
 {
     // The title line is the only comment the legacy format has (at most 255 characters).
-    std::string title = oneLine(options.surfaceName + " - " + options.provenance.summary());
+    std::string title = labelParts(options);
     if (title.size() > 255) title.resize(255);
     out << "# vtk DataFile Version 3.0\n" << title << "\nASCII\nDATASET POLYDATA\n";
     out << "POINTS " << mesh.vertices.size() << " double\n";
-    for (const Vec3& v : mesh.vertices) out << v[0] << ' ' << v[1] << ' ' << v[2] << '\n';
+    for (const Vec3& p : mesh.vertices) {
+        const Vec3 v = exported(p, nmPerUnit);
+        out << v[0] << ' ' << v[1] << ' ' << v[2] << '\n';
+    }
     out << "POLYGONS " << mesh.triangles.size() << ' ' << 4 * mesh.triangles.size() << '\n';
     for (const Triangle& t : mesh.triangles) out << "3 " << t[0] << ' ' << t[1] << ' ' << t[2] << '\n';
     if (!mesh.markers.empty()) {
@@ -1118,9 +1267,10 @@ void writeMdl(TextWriter& out, const TriangleMesh& mesh, const MeshWriteOptions&
     out << "/* " << mdlComment(options.provenance.summary()) << " */\n";
     out << "/* " << mdlComment(options.provenance.toJson()) << " */\n";
     out << "/* coordinates in micrometres (the mesh is in nm) */\n";
-    checkMdlName(out.path(), options.surfaceName, "object name");
+    const std::string object = options.surfaceName.empty() ? "surface" : options.surfaceName;
+    checkMdlName(out.path(), object, "object name");
     checkMdlName(out.path(), options.regionPrefix, "region prefix");
-    out << options.surfaceName << " POLYGON_LIST\n{\n  VERTEX_LIST\n  {\n";
+    out << object << " POLYGON_LIST\n{\n  VERTEX_LIST\n  {\n";
     for (const Vec3& v : mesh.vertices)
         out << "    [" << v[0] / 1000.0 << ", " << v[1] / 1000.0 << ", " << v[2] / 1000.0 << "]\n";
     out << "  }\n  ELEMENT_CONNECTIONS\n  {\n";
@@ -1189,22 +1339,30 @@ private:
     std::vector<unsigned char> chunk_;
 };
 
-/// Binary little-endian PLY: doubles for the coordinates (exact), a face list of
-/// uchar-counted ints, and the markers as a face property when there are any.
-void writePlyBinary(const std::string& path, std::FILE* file, const TriangleMesh& mesh, const MeshWriteOptions& options)
+/// Binary little-endian PLY: float coordinates (what most readers take; vdb_tool refuses
+/// double) or doubles (exact), a face list of uchar-counted ints, and the markers as a face
+/// property when there are any.
+void writePlyBinary(const std::string& path, std::FILE* file, const TriangleMesh& mesh, const MeshWriteOptions& options,
+                    double nmPerUnit)
 {
     const bool markers = !mesh.markers.empty();
     std::string header = "ply\nformat binary_little_endian 1.0\ncomment " + oneLine(options.provenance.summary()) +
-                         "\ncomment " + oneLine(options.provenance.toJson()) + "\n";
-    header += "element vertex " + std::to_string(mesh.vertices.size()) +
-              "\nproperty double x\nproperty double y\nproperty double z\n";
+                         "\ncomment " + oneLine(options.provenance.toJson()) + "\n" + labelComments("comment ", options);
+    const std::string type = options.plyDouble ? "double" : "float";
+    header += "element vertex " + std::to_string(mesh.vertices.size()) + "\nproperty " + type + " x\nproperty " + type +
+              " y\nproperty " + type + " z\n";
     header += "element face " + std::to_string(mesh.triangles.size()) + "\nproperty list uchar int vertex_indices\n";
     if (markers) header += "property int marker\n";
     header += "end_header\n";
     BinaryWriter out(path, file);
     out.bytes(header.data(), header.size());
-    for (const Vec3& v : mesh.vertices)
-        for (int k = 0; k < 3; ++k) out.put(double(v[k]));
+    for (const Vec3& p : mesh.vertices) {
+        const Vec3 v = exported(p, nmPerUnit);
+        for (int k = 0; k < 3; ++k) {
+            if (options.plyDouble) out.put(double(v[k]));
+            else out.put(float(v[k]));
+        }
+    }
     for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
         out.put(std::uint8_t(3));
         for (int k = 0; k < 3; ++k) out.put(std::int32_t(mesh.triangles[i][k]));
@@ -1213,24 +1371,23 @@ void writePlyBinary(const std::string& path, std::FILE* file, const TriangleMesh
     out.flush();
 }
 
-void writeStlBinary(const std::string& path, std::FILE* file, const TriangleMesh& mesh,
-                    const MeshWriteOptions& options)
+void writeStlBinary(const std::string& path, std::FILE* file, const TriangleMesh& mesh, const MeshWriteOptions& options,
+                    double nmPerUnit)
 {
     if (mesh.triangles.size() > std::numeric_limits<std::uint32_t>::max())
         throw Error(path, "cannot write: too many triangles for STL");
     unsigned char header[84] = {};
-    // The provenance summary in the 80-byte header; never starting with "solid", which
-    // would make readers take the file for ASCII.
-    std::string text = oneLine(options.provenance.summary());
-    if (text.compare(0, 5, "solid") == 0) text = "myomesh " + text;
+    // The labels and the provenance summary in the 80-byte header; never starting with
+    // "solid", which would make readers take the file for ASCII ("name: ..." or "units: ...").
+    const std::string text = labelParts(options);
     std::memcpy(header, text.data(), std::min<std::size_t>(80, text.size()));
     storeLittle(std::uint32_t(mesh.triangles.size()), header + 80);
     BinaryWriter out(path, file);
     out.bytes(header, sizeof header);
     for (const Triangle& t : mesh.triangles) {
-        const Vec3& a = mesh.vertices[std::size_t(t[0])];
-        const Vec3& b = mesh.vertices[std::size_t(t[1])];
-        const Vec3& c = mesh.vertices[std::size_t(t[2])];
+        const Vec3 a = exported(mesh.vertices[std::size_t(t[0])], nmPerUnit);
+        const Vec3 b = exported(mesh.vertices[std::size_t(t[1])], nmPerUnit);
+        const Vec3 c = exported(mesh.vertices[std::size_t(t[2])], nmPerUnit);
         Vec3 n = OpenMesh::cross(b - a, c - a);
         const double len = n.norm();
         if (len > 0) n /= len;
@@ -1248,24 +1405,46 @@ void writeStlBinary(const std::string& path, std::FILE* file, const TriangleMesh
 
 } // namespace
 
+double meshUnitNm(const std::string& unit)
+{
+    if (unit == "nm") return 1.0;
+    if (unit == "um" || unit == "\xC2\xB5m" /* µm */) return 1e3;
+    if (unit == "mm") return 1e6;
+    if (unit == "m") return 1e9;
+    return 0.0;
+}
+
 bool isMeshPath(const std::string& path) { return formatOf(path) != MeshFormat::Unknown; }
 
-TriangleMesh readMesh(const std::string& path)
+TriangleMesh readMesh(const std::string& path, MeshFileInfo* info)
 {
     const MeshFormat format = formatOf(path);
     if (format == MeshFormat::Unknown)
         throw Error(path, std::string("unknown mesh format (expected ") + kFormatList + ")");
     if (format == MeshFormat::Mdl) throw Error(path, "MDL is write-only (read .off, .obj, .ply, .stl or .vtk)");
     const std::string bytes = readFileBytes(path);
+    TriangleMesh mesh;
     switch (format) {
-    case MeshFormat::Off: return readOff(path, bytes);
-    case MeshFormat::Obj: return readObj(path, bytes);
-    case MeshFormat::Ply: return readPly(path, bytes);
-    case MeshFormat::Stl: return readStl(path, bytes);
-    case MeshFormat::Vtk: return readVtk(path, bytes);
-    default: break;
+    case MeshFormat::Off: mesh = readOff(path, bytes); break;
+    case MeshFormat::Obj: mesh = readObj(path, bytes); break;
+    case MeshFormat::Ply: mesh = readPly(path, bytes); break;
+    case MeshFormat::Stl: mesh = readStl(path, bytes); break;
+    case MeshFormat::Vtk: mesh = readVtk(path, bytes); break;
+    default: throw Error(path, "unknown mesh format");
     }
-    throw Error(path, "unknown mesh format");
+    const MeshFileInfo labels = readMeshLabels(format, bytes);
+    // A file exported in um (for Blender) read back is in nm again, not 1000 times too small.
+    const double nmPerUnit = meshUnitNm(labels.unit);
+    if (nmPerUnit == 0.0)
+        throw Error(path, "the file records units '" + labels.unit + "', not a mesh unit myomesh reads (nm, um, mm or m)");
+    if (nmPerUnit != 1.0)
+        for (Vec3& v : mesh.vertices) {
+            v *= nmPerUnit;
+            for (int k = 0; k < 3; ++k)
+                if (!usableCoordinate(v[k])) throw Error(path, std::string(kUnusableCoordinate) + " in nm");
+        }
+    if (info) *info = labels;
+    return mesh;
 }
 
 void writeMesh(const std::string& path, const TriangleMesh& mesh, const MeshWriteOptions& options)
@@ -1274,20 +1453,22 @@ void writeMesh(const std::string& path, const TriangleMesh& mesh, const MeshWrit
     if (format == MeshFormat::Unknown)
         throw Error(path, std::string("unknown mesh format (expected ") + kFormatList + ")");
     checkMesh(path, mesh);
+    const double nmPerUnit = meshUnitNm(options.unit);
+    if (nmPerUnit == 0.0) throw Error(path, "cannot write: unknown unit '" + options.unit + "' (expected nm, um, mm or m)");
     AtomicOutput output(path);
     {
         FilePtr file(std::fopen(output.temporaryPath().c_str(), "wb"));
         if (!file) throw Error(path, "cannot write: " + systemErrorMessage(errno));
         if (format == MeshFormat::Stl) {
-            writeStlBinary(path, file.get(), mesh, options);
+            writeStlBinary(path, file.get(), mesh, options, nmPerUnit);
         } else if (format == MeshFormat::Ply) {
-            writePlyBinary(path, file.get(), mesh, options);
+            writePlyBinary(path, file.get(), mesh, options, nmPerUnit);
         } else {
             TextWriter out(path, file.get());
             switch (format) {
-            case MeshFormat::Off: writeOff(out, mesh, options); break;
-            case MeshFormat::Obj: writeObj(out, mesh, options); break;
-            case MeshFormat::Vtk: writeVtk(out, mesh, options); break;
+            case MeshFormat::Off: writeOff(out, mesh, options, nmPerUnit); break;
+            case MeshFormat::Obj: writeObj(out, mesh, options, nmPerUnit); break;
+            case MeshFormat::Vtk: writeVtk(out, mesh, options, nmPerUnit); break;
             case MeshFormat::Mdl: writeMdl(out, mesh, options); break;
             default: break;
             }
