@@ -239,7 +239,15 @@ openvdb::GridBase::Ptr prepareForWrite(const openvdb::GridBase& grid, const Writ
         else name = "mask";
     }
     copy->setName(name);
-    copy->insertMeta(meta::kUnits, openvdb::StringMetadata("nm"));
+    // Another unit scales a copy of the transform: the reader scales it back from `units`.
+    const double nmPerUnit = options.lengthUnit == "nm" ? 1.0 : lengthUnitToNm(options.lengthUnit);
+    if (!(nmPerUnit >= 1.0))
+        throw Error(path, "cannot write: unknown length unit '" + options.lengthUnit + "' (expected nm, um, mm or m)");
+    if (nmPerUnit != 1.0) {
+        copy->setTransform(grid.transform().copy());
+        copy->transform().postScale(1.0 / nmPerUnit);
+    }
+    copy->insertMeta(meta::kUnits, openvdb::StringMetadata(options.lengthUnit));
     stampProvenance(*copy, options.provenance);
     return copy;
 }

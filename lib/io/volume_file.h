@@ -43,6 +43,9 @@ struct WriteOptions {
     /// VDB grid name (default: `density` for float fog volumes, `labels` for int32,
     /// `mask` for bool, unless the grid already has a name).
     std::string gridName;
+    /// VDB: the length unit of the written transform, recorded as its `units` metadata:
+    /// "nm" (default), "um" (Blender and Houdini: 1 um = 1 unit), "mm" or "m".
+    std::string lengthUnit = "nm";
 };
 
 enum class VolumeFormat { Mrc, Tiff, Raw, Vdb };

@@ -19,6 +19,8 @@ struct ConvertArgs {
     std::string input, output;
     VolumeInputFlags in;
     std::string dtype, gridClass, gridName, meshName;
+    std::string units = "nm"; ///< of the written coordinates (meshes) or transform (VDB)
+    bool plyDouble = false;
 };
 
 void runConvert(const ConvertArgs& args, const CommonFlags& flags)
@@ -26,18 +28,25 @@ void runConvert(const ConvertArgs& args, const CommonFlags& flags)
     if (isMeshPath(args.input) && !isVolumePath(args.input)) {
         if (!isMeshPath(args.output)) throw Error(args.output, "a surface mesh converts to .off .obj .ply .stl .vtk or .mdl");
         checkWritableOutput(args.output);
-        const TriangleMesh mesh = readMesh(args.input);
+        MeshFileInfo info;
+        const TriangleMesh mesh = readMesh(args.input, &info);
         MeshWriteOptions o;
         o.provenance = processProvenance();
-        if (!args.meshName.empty()) o.surfaceName = args.meshName;
+        // The input's name goes on into the output (a class name through OBJ, PLY, MDL...).
+        o.surfaceName = !args.meshName.empty() ? args.meshName : info.name;
+        o.unit = args.units;
+        o.plyDouble = args.plyDouble;
         writeMesh(args.output, mesh, o);
         if (flags.json) printJson({{"output", args.output}, {"vertices", mesh.vertexCount()}, {"triangles", mesh.triangleCount()}});
         else if (!isQuiet()) std::cerr << "wrote " << args.output << "\n";
         return;
     }
-    volumeFormatOf(args.output); // unknown output extension: fail before reading
+    // unknown output extension: fail before reading
+    if (volumeFormatOf(args.output) != VolumeFormat::Vdb && args.units != "nm")
+        throw Error("--units", "applies to meshes and VDB output (MRC is in Angstrom, TIFF and raw state nm)");
     checkWritableOutput(args.output);
     WriteOptions w;
+    w.lengthUnit = args.units;
     if (!args.dtype.empty()) w.sampleType = parseSampleType(args.dtype);
     w.gridClass = args.gridClass;
     w.gridName = args.gridName;
@@ -69,7 +78,14 @@ Command addConvertCommand(CLI::App& app, CommonFlags& flags)
     sub->add_option("IN", args->input, "Input volume or surface mesh")->required();
     sub->add_option("OUT", args->output, "Output volume (.vdb .mrc .map .rec .tif .tiff .raw) or mesh (.off .obj .ply .stl .vtk .mdl)")
         ->required();
-    sub->add_option("--name", args->meshName, "Meshes: the surface name (MDL object, VTK title)");
+    sub->add_option("--name", args->meshName,
+                    "Meshes: the surface name (OBJ and MDL object, PLY/OFF comment, VTK title; default: the input's)");
+    sub->add_option("--units", args->units,
+                    "Length unit of the output's coordinates: meshes (not MDL, always um) and VDB transforms; um for "
+                    "Blender and Houdini (1 um = 1 unit); recorded in the file")
+        ->check(CLI::IsMember({"nm", "um", "mm", "m"}))
+        ->capture_default_str();
+    sub->add_flag("--ply-double", args->plyDouble, "PLY output: double coordinates (default float, which more readers take)");
     addVolumeInputFlags(*sub, args->in);
     sub->add_option("--dtype", args->dtype, "Output sample type for MRC/TIFF/raw (default: from the grid)");
     sub->add_option("--grid-class", args->gridClass, "VDB output grid class: fog or levelset")

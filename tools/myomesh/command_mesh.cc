@@ -39,11 +39,27 @@ void checkMeshOutput(const std::string& path)
     checkWritableOutput(path);
 }
 
-MeshWriteOptions meshWriteOptions(const std::string& surfaceName)
+/// The export options of the commands that write meshes (as `convert`'s).
+struct MeshExportArgs {
+    std::string units = "nm";
+    bool plyDouble = false;
+};
+
+void addMeshExportOptions(CLI::App& app, MeshExportArgs& e)
+{
+    app.add_option("--units", e.units, "Length unit of the written coordinates (um for Blender and Houdini; MDL is always um)")
+        ->check(CLI::IsMember({"nm", "um", "mm", "m"}))
+        ->capture_default_str();
+    app.add_flag("--ply-double", e.plyDouble, "PLY output: double coordinates (default float, which more readers take)");
+}
+
+MeshWriteOptions meshWriteOptions(const std::string& surfaceName, const MeshExportArgs& e)
 {
     MeshWriteOptions o;
     o.provenance = processProvenance();
     if (!surfaceName.empty()) o.surfaceName = surfaceName;
+    o.unit = e.units;
+    o.plyDouble = e.plyDouble;
     return o;
 }
 
@@ -67,6 +83,7 @@ struct SurfaceArgs {
     std::optional<double> iso, targetVolume;
     double adaptivity = 0.0, minComponentFraction = 1e-2;
     bool keepVoids = false, noFit = false, noIntersections = false;
+    MeshExportArgs exportAs;
 };
 
 void runSurface(const SurfaceArgs& a, const CommonFlags& flags)
@@ -95,7 +112,7 @@ void runSurface(const SurfaceArgs& a, const CommonFlags& flags)
     quality.selfIntersections = !a.noIntersections;
     MeshQuality q;
     // The writer is sequential: the quality report runs beside it.
-    tbb::parallel_invoke([&] { writeMesh(a.output, mesh, meshWriteOptions(a.name)); }, [&] { q = computeMeshQuality(mesh, quality); });
+    tbb::parallel_invoke([&] { writeMesh(a.output, mesh, meshWriteOptions(a.name, a.exportAs)); }, [&] { q = computeMeshQuality(mesh, quality); });
     nlohmann::json j = qualityJson(q);
     if (a.noIntersections) j.erase("self_intersections");
     if (!a.mask.empty()) {
@@ -136,6 +153,7 @@ struct ImproveArgs {
     double coarsenEdge = -1.0, refineEdge = 0.0;
     std::vector<double> region;
     bool noVolume = false;
+    MeshExportArgs exportAs;
 };
 
 void runImprove(ImproveArgs a, const CommonFlags& flags)
@@ -186,7 +204,7 @@ void runImprove(ImproveArgs a, const CommonFlags& flags)
     MeshQuality before = beforeQuality.get();
     before.selfIntersections = report.selfIntersectionsBefore;
     MeshQuality after;
-    tbb::parallel_invoke([&] { writeMesh(a.output, mesh, meshWriteOptions(a.name)); },
+    tbb::parallel_invoke([&] { writeMesh(a.output, mesh, meshWriteOptions(a.name, a.exportAs)); },
                          [&] { after = computeMeshQuality(mesh, noIntersections); });
     after.selfIntersections = report.selfIntersections;
     reportWarnings(improveWarnings(before, after, a.options, &report));
@@ -318,6 +336,7 @@ std::vector<Command> addMeshCommands(CLI::App& app, CommonFlags& flags)
     surface->add_option("--target-volume", s->targetVolume, "Refine the isovalue until the mesh encloses this volume (nm^3)");
     surface->add_flag("--no-fit", s->noFit, "Ignore the target volume the density records (from density --fit-to)");
     surface->add_option("--name", s->name, "Surface name (MDL object, VTK title)");
+    addMeshExportOptions(*surface, s->exportAs);
     surface->add_option("--mask", s->mask, "Voxel mask the surface models: warn when the surface's genus is not the mask's tunnel count");
     surface->add_option("--mask-label", s->maskLabel, "Label of the mask's foreground in a label volume");
     surface->add_flag("--no-self-intersections", s->noIntersections,
@@ -350,6 +369,7 @@ std::vector<Command> addMeshCommands(CLI::App& app, CommonFlags& flags)
         ->capture_default_str()
         ->check(CLI::NonNegativeNumber);
     improve->add_option("--name", i->name, "Surface name (MDL object, VTK title)");
+    addMeshExportOptions(*improve, i->exportAs);
     addCommonFlags(*improve, flags);
 
     auto q = std::make_shared<QualityArgs>();
