@@ -27,6 +27,8 @@ add_library(myomesh_phantom STATIC
   phantom/em_phantom.cc
   phantom/lm_phantom.cc
   phantom/write_phantom.cc
+  phantom/narrow_band_level_set.cc
+  phantom/narrow_band_level_set.h
   phantom/phantom_common.h
   phantom/em_geometry.h)
 target_link_libraries(myomesh_phantom PUBLIC myomesh_io)

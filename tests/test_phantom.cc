@@ -267,6 +267,79 @@ TEST(EmPhantom, SignedDistancesAgreeWithLabels)
     EXPECT_GT(onMidSurface, 500);
 }
 
+/// Checks \p levelSets against the analytic \p phantom.signedDistances: level sets of
+/// background 3 voxels whose active voxels are those of the box within the band, holding
+/// the analytic distance, and whose other voxels are -+background with the analytic sign.
+void expectNarrowBands(const Phantom& phantom, const std::vector<openvdb::FloatGrid::Ptr>& levelSets)
+{
+    ASSERT_EQ(levelSets.size(), phantom.signedDistances.size());
+    for (std::size_t g = 0; g < levelSets.size(); ++g) {
+        const openvdb::FloatGrid& ls = *levelSets[g];
+        const openvdb::FloatGrid& analytic = *phantom.signedDistances[g];
+        const float h = float(voxelSizeNm(analytic).x()), background = 3.0f * h;
+        EXPECT_EQ(ls.getName(), analytic.getName());
+        EXPECT_EQ(ls.getGridClass(), openvdb::GRID_LEVEL_SET);
+        EXPECT_EQ(ls.background(), background);
+        EXPECT_EQ(ls.metaValue<std::string>(meta::kUnits), "nm");
+        const openvdb::CoordBBox box = volumeIndexBox(ls);
+        EXPECT_EQ(box, volumeIndexBox(*phantom.labels));
+        EXPECT_TRUE(box.isInside(ls.evalActiveVoxelBoundingBox())) << ls.getName();
+        EXPECT_LT(ls.activeVoxelCount(), box.volume() / 2) << ls.getName() << ": a narrow band, not the box";
+        auto la = ls.getConstAccessor();
+        auto aa = analytic.getConstAccessor();
+        std::size_t band = 0, wrong = 0;
+        for (auto c = box.begin(); c; ++c) {
+            const float v = la.getValue(*c), d = aa.getValue(*c);
+            const bool inBand = std::abs(d) < background;
+            band += inBand;
+            wrong += la.isValueOn(*c) != inBand || v != (inBand ? d : std::copysign(background, d));
+        }
+        EXPECT_EQ(wrong, 0u) << ls.getName();
+        EXPECT_EQ(ls.activeVoxelCount(), band) << ls.getName();
+    }
+}
+
+TEST(EmPhantom, SdfVdbHoldsNarrowBandLevelSets)
+{
+    const Phantom& p = emPhantom();
+    const std::vector<openvdb::FloatGrid::Ptr> levelSets = signedDistanceLevelSets(p);
+    expectNarrowBands(p, levelSets);
+    // The analytic far field is bounded (the centerline foot search no longer diverges at the
+    // box corners, where it gave 5e13 nm).
+    for (const auto& g : p.signedDistances) {
+        const std::vector<float> values = floats(*g);
+        const auto [lo, hi] = std::minmax_element(values.begin(), values.end());
+        EXPECT_GT(*lo, -50.0f) << g->getName();
+        EXPECT_LT(*hi, 506.0f) << g->getName(); // the box diagonal
+    }
+    // sdf_jsr is a distance in its band outside the sheets too, at their edges and corners.
+    Coord dims;
+    const std::vector<float> jsr = floats(sdfNamed(p, "sdf_jsr"));
+    dims = volumeIndexBox(*p.labels).dim();
+    const double h = 3.5;
+    auto at = [&](int i, int j, int k) { return jsr[i + std::size_t(dims.x()) * (j + std::size_t(dims.y()) * k)]; };
+    int tested = 0, unit = 0;
+    for (int k = 1; k + 1 < dims.z(); ++k)
+        for (int j = 1; j + 1 < dims.y(); ++j)
+            for (int i = 1; i + 1 < dims.x(); ++i) {
+                const double d = at(i, j, k);
+                if (d < 0.5 * h || d > 3.0 * h) continue;
+                const Vec3d gradient(at(i + 1, j, k) - at(i - 1, j, k), at(i, j + 1, k) - at(i, j - 1, k),
+                                     at(i, j, k + 1) - at(i, j, k - 1));
+                ++tested;
+                unit += std::abs(gradient.length() / (2 * h) - 1.0) < 0.1;
+            }
+    // 86% (17,211 of 19,961); the max of the pieces' distances, used before outside too, gave 81%.
+    std::cout << "  |grad sdf_jsr| within 10% of 1 at " << unit << " of " << tested << " voxels of the outer band\n";
+    EXPECT_GT(tested, 5000);
+    EXPECT_GT(unit, 0.85 * tested);
+}
+
+TEST(LmPhantom, SdfVdbHoldsANarrowBandLevelSet)
+{
+    expectNarrowBands(lmPhantom(), signedDistanceLevelSets(lmPhantom()));
+}
+
 TEST(EmPhantom, GeometryKeepsItsClearances)
 {
     const phantom_detail::EmDyadGeometry geometry;
@@ -477,7 +550,18 @@ void expectPhantomFiles(const Phantom& phantom, const std::string& imageName)
     const std::vector<VolumePtr> sdfs = readVdbGrids(dir + "/sdf.vdb");
     ASSERT_EQ(sdfs.size(), phantom.signedDistances.size());
     std::set<std::string> sdfNames, expected; // OpenVDB files list grids by name, not in write order
-    for (const auto& g : sdfs) sdfNames.insert(g->getName());
+    for (const auto& g : sdfs) {
+        sdfNames.insert(g->getName());
+        EXPECT_EQ(g->getGridClass(), openvdb::GRID_LEVEL_SET) << g->getName();
+        const auto grid = openvdb::gridPtrCast<openvdb::FloatGrid>(g);
+        ASSERT_TRUE(grid);
+        EXPECT_NEAR(grid->background(), 3.0 * voxelSizeNm(*grid).x(), 1e-4);
+        EXPECT_LT(grid->activeVoxelCount(), volumeIndexBox(*grid).volume()); // a narrow band
+        float lo = 0, hi = 0;
+        grid->evalMinMax(lo, hi);
+        EXPECT_GE(lo, -grid->background() - 1e-4f);
+        EXPECT_LE(hi, grid->background() + 1e-4f);
+    }
     for (const auto& g : phantom.signedDistances) expected.insert(g->getName());
     EXPECT_EQ(sdfNames, expected);
 }

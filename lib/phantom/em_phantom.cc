@@ -4,6 +4,7 @@
 /// voxels (3.5 nm / scale, dims round(101 s) x round(91 s) x round(51 s)) over the same
 /// 353.5 x 318.5 x 178.5 nm field of view, so the true volumes do not change with scale.
 #include "phantom/em_geometry.h"
+#include "phantom/narrow_band_level_set.h"
 #include "phantom/phantom.h"
 #include "phantom/phantom_common.h"
 
@@ -147,15 +148,38 @@ TubeCoordinates EmDyadGeometry::tubeCoordinates(const Vec3d& p) const
     // Newton on g(x) = (p - c(x)) . c'(x) from x = p.x; the centerline is shallow (|y'| < 0.36),
     // so this converges in a few steps to the foot of the perpendicular.
     const double k = 2.0 * M_PI / p_.lengthX;
-    double x = p.x();
-    for (int iteration = 0; iteration < 30; ++iteration) {
-        const double dy = p.y() - centerlineY(x), slope = centerlineSlope(x);
-        const double second = 0.5 * p_.amplitude * k * k * std::cos(k * x);
-        const double g = (p.x() - x) + dy * slope;
-        const double dg = -(1.0 + slope * slope) + dy * second;
-        const double step = g / dg;
-        x -= step;
-        if (std::abs(step) < 1e-12) break;
+    auto newtonFrom = [&](double x, bool& converged) {
+        converged = false;
+        for (int iteration = 0; iteration < 30; ++iteration) {
+            const double dy = p.y() - centerlineY(x), slope = centerlineSlope(x);
+            const double second = 0.5 * p_.amplitude * k * k * std::cos(k * x);
+            const double g = (p.x() - x) + dy * slope;
+            const double dg = -(1.0 + slope * slope) + dy * second;
+            const double step = g / dg;
+            x -= step;
+            // dg < 0: a minimum of the distance (past the centre of curvature Newton can go to a maximum).
+            if (std::abs(step) < 1e-12) {
+                converged = dg < 0.0;
+                break;
+            }
+        }
+        return x;
+    };
+    // The nearest foot is within reach |p - c(p.x)| of p.x in x (c(p.x) is that close).
+    const double reach = std::abs(p.y() - centerlineY(p.x()));
+    auto squaredDistance = [&](double x) { return (p.x() - x) * (p.x() - x) + std::pow(p.y() - centerlineY(x), 2); };
+    bool converged = false;
+    double x = newtonFrom(p.x(), converged);
+    if (!converged || !(std::abs(x - p.x()) <= reach + 1e-9)) {
+        // Far on the concave side (beyond the 158 nm curvature radius) Newton can diverge: the
+        // nearest of 65 samples over the reach, polished by Newton when that stays a minimum nearby.
+        double best = p.x(), bestDistance = squaredDistance(best);
+        for (int s = 0; s <= 64; ++s) {
+            const double t = p.x() - reach + 2.0 * reach * s / 64.0;
+            if (const double d = squaredDistance(t); d < bestDistance) best = t, bestDistance = d;
+        }
+        const double polished = newtonFrom(best, converged);
+        x = converged && squaredDistance(polished) <= bestDistance ? polished : best;
     }
     const double slope = centerlineSlope(x), norm = std::sqrt(1.0 + slope * slope);
     TubeCoordinates tc;
@@ -174,8 +198,9 @@ EmDyadSample EmDyadGeometry::sample(const Vec3d& p) const
     EmDyadSample s;
     s.ttubuleDistance = signedDistanceToEllipse(tc.u, tc.v, tc.a, tc.b);
 
-    // jSR: intersection of a slab around the mid-surface with angle and foot ranges; the
-    // max of the pieces' distances has the exact sign and approximates the distance.
+    // jSR: intersection of a slab around the mid-surface with angle and foot ranges, whose
+    // faces meet at right angles: inside, the max of the pieces' distances (the nearest
+    // face); outside, the length of their positive parts (the nearest face, edge or corner).
     const double halfThickness = 0.5 * p_.jsrThickness, midOffset = p_.cleft + halfThickness;
     const double slab = std::abs(s.ttubuleDistance - midOffset) - halfThickness;
     const double radius = std::hypot(tc.u, tc.v), phi = std::atan2(tc.v, tc.u);
@@ -184,7 +209,10 @@ EmDyadSample EmDyadGeometry::sample(const Vec3d& p) const
     for (const JsrSheet& sheet : p_.sheets) {
         const double angular = radius * signedAngularDistance(phi, sheet.phiMinDeg * kDegree, sheet.phiMaxDeg * kDegree);
         const double along = std::max(sheet.xMin - tc.foot, tc.foot - sheet.xMax) * speed;
-        s.jsrDistance = std::min(s.jsrDistance, std::max({slab, angular, along}));
+        const double inside = std::max({slab, angular, along});
+        const double outside = std::sqrt(std::pow(std::max(slab, 0.0), 2) + std::pow(std::max(angular, 0.0), 2) +
+                                         std::pow(std::max(along, 0.0), 2));
+        s.jsrDistance = std::min(s.jsrDistance, inside < 0.0 ? inside : outside);
     }
 
     // Island: the first-order ellipsoid distance k0 (k0 - 1) / k1 (sign exact).
@@ -354,12 +382,9 @@ Phantom makeEmPhantom(const PhantomOptions& options)
         phantom.labels->insertMeta("class_" + std::to_string(c + 1), openvdb::StringMetadata(classNames[c]));
     phantom.labels->tree().prune(); // uniform leaves become active tiles; every voxel stays active
     const std::array<const std::vector<float>*, 3> sdfs = {&sdfTtubule, &sdfJsr, &sdfIsland};
-    for (int c = 0; c < 3; ++c) {
-        auto grid = gridFromDense<openvdb::FloatGrid>(*sdfs[c], dims, voxelSize, float(3.0 * h),
-                                                      std::string("sdf_") + classNames[c], "em");
-        grid->setGridClass(openvdb::GRID_LEVEL_SET);
-        phantom.signedDistances.push_back(grid);
-    }
+    for (int c = 0; c < 3; ++c) // the analytic distances; sdf.vdb holds their narrow bands (signedDistanceLevelSets)
+        phantom.signedDistances.push_back(gridFromDense<openvdb::FloatGrid>(
+            *sdfs[c], dims, voxelSize, float(kLevelSetHalfWidthVoxels * h), std::string("sdf_") + classNames[c], "em"));
 
     std::array<std::uint64_t, 4> voxels{};
     for (std::int32_t label : labels) ++voxels[label];
@@ -394,7 +419,8 @@ Phantom makeEmPhantom(const PhantomOptions& options)
         {"cleft_nm", g.cleft},
         {"jsr_thickness_nm", g.jsrThickness},
         {"jsr_mid_offset_nm", g.cleft + 0.5 * g.jsrThickness},
-        {"jsr_mid_surface", "the jSR mid-surface is the level set sdf_ttubule = 20.5 within the sheets"},
+        {"jsr_mid_surface", "the jSR mid-surface is the level set d = 20.5 nm of the T-tubule's distance within the "
+                            "sheets (beyond sdf.vdb's 3-voxel band: see the geometry)"},
         {"geometry", geometry.toJson()},
         {"volume_method",
          "exact integrals in tube coordinates (foot x, normal-plane u, v; volume element |c'| (1 - kappa u)): "
@@ -404,11 +430,15 @@ Phantom makeEmPhantom(const PhantomOptions& options)
          "sr_island = 4/3 pi a b c"},
         {"signed_distances",
          {{"grids", {"sdf_ttubule", "sdf_jsr", "sdf_sr_island"}},
-          {"active", "every voxel of the box (not a narrow band)"},
+          {"file", "sdf.vdb: OpenVDB narrow-band level sets of these distances: the voxels within 3 voxels of each "
+                   "surface active, the others inactive at +-3 voxels (the background, nm), negative inside"},
+          {"half_width_voxels", kLevelSetHalfWidthVoxels},
           {"sdf_ttubule", "exact signed distance to the section ellipse within each normal plane of the centerline "
                           "(the 3D distance where the semi-axes are constant, i.e. away from the neck)"},
-          {"sdf_jsr", "approximate away from the sheet faces: max of the slab distance |sdf_ttubule - 20.5| - 8 and "
-                      "the angular (arc) and along-centerline distances to the sheet's edges, min over sheets; sign exact"},
+          {"sdf_jsr", "per sheet, from the slab distance |sdf_ttubule - 20.5| - 8 and the angular (arc) and "
+                      "along-centerline distances to the sheet's edges: inside their max (the nearest face), outside the "
+                      "length of their positive parts (nearest face, edge or corner; the faces meet at right angles); "
+                      "min over sheets; sign exact"},
           {"sdf_sr_island", "approximate ellipsoid distance k0 (k0 - 1) / k1; sign exact"}}},
     };
     return phantom;

@@ -4,6 +4,7 @@
 /// connectors join the same node of neighbouring planes. The tubes are the union of
 /// capsules of radius 125 nm around the straight segments. 59 nm voxels; --scale extends
 /// the field of view along x (the cell's long axis), so it adds Z-disks, not resolution.
+#include "phantom/narrow_band_level_set.h"
 #include "phantom/phantom.h"
 #include "phantom/phantom_common.h"
 
@@ -277,9 +278,9 @@ Phantom makeLmPhantom(const PhantomOptions& options)
     phantom.labels = gridFromDense<openvdb::Int32Grid>(labels, dims, voxelSize, 0, "labels", "lm");
     phantom.labels->insertMeta("class_1", openvdb::StringMetadata("ttubule"));
     phantom.labels->tree().prune(); // uniform leaves become active tiles; every voxel stays active
-    auto sdfGrid = gridFromDense<openvdb::FloatGrid>(sdf, dims, voxelSize, float(3.0 * h), "sdf_ttubule", "lm");
-    sdfGrid->setGridClass(openvdb::GRID_LEVEL_SET);
-    phantom.signedDistances.push_back(sdfGrid);
+    // The analytic distance; sdf.vdb holds its narrow band (signedDistanceLevelSets).
+    phantom.signedDistances.push_back(gridFromDense<openvdb::FloatGrid>(
+        sdf, dims, voxelSize, float(kLevelSetHalfWidthVoxels * h), "sdf_ttubule", "lm"));
 
     // Graph truth.
     nlohmann::json nodes = nlohmann::json::array(), segments = nlohmann::json::array();
@@ -325,7 +326,9 @@ Phantom makeLmPhantom(const PhantomOptions& options)
         {"labels", "1 at voxel centres within tube_radius_nm of a segment; 0 background"},
         {"volume_method", "supersampled quadrature: 6^3 sub-samples in voxels whose centre is within one voxel "
                           "diagonal of the surface (exact distance to the union of capsules), 1 inside / 0 outside elsewhere"},
-        {"signed_distances", {{"grids", {"sdf_ttubule"}}, {"active", "every voxel of the box (not a narrow band)"},
+        {"signed_distances", {{"grids", {"sdf_ttubule"}}, {"file", "sdf.vdb: an OpenVDB narrow-band level set of this distance: the voxels within 3 voxels of the surface active, "
+                                          "the others inactive at +-3 voxels (the background, nm), negative inside"},
+                              {"half_width_voxels", kLevelSetHalfWidthVoxels},
                               {"sdf_ttubule", "exact: min over segments of the point-segment distance, minus tube_radius_nm"}}},
         {"tube_radius_nm", kTubeRadiusNm},
         {"z_disk_spacing_nm", kZDiskSpacingNm},

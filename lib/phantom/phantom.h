@@ -32,16 +32,28 @@ struct Phantom {
     openvdb::FloatGrid::Ptr image;               ///< the noisy, blurred image
     openvdb::FloatGrid::Ptr cleanImage;          ///< the blurred image before noise (what a denoiser should recover)
     openvdb::Int32Grid::Ptr labels;              ///< true labels (grid named `labels`, class names in metadata)
-    std::vector<openvdb::FloatGrid::Ptr> signedDistances; ///< per structure, nm, negative inside; grid names `sdf_<class>`
+    /// Per structure, the analytic signed distance (nm, negative inside) at every voxel of
+    /// the box and of a 4-voxel margin around it (the index box metadata is the image's box):
+    /// the ground truth the tests compare with (exact for the T-tubules away from the em
+    /// neck, sign-exact elsewhere). Not a level set: `sdf.vdb` holds the narrow-band level
+    /// sets made from them (signedDistanceLevelSets). Background: the band's half-width
+    /// (3 voxels) in nm. Grid names `sdf_<class>`.
+    std::vector<openvdb::FloatGrid::Ptr> signedDistances;
     nlohmann::json truth;                        ///< the contents of truth.json
 };
 
 Phantom makeEmPhantom(const PhantomOptions& options);
 Phantom makeLmPhantom(const PhantomOptions& options);
 
+/// The phantom's structures as OpenVDB narrow-band level sets, what `sdf.vdb` holds: true
+/// (Euclidean) distances to the zero crossing of each of \p phantom.signedDistances within
+/// a band of 3 voxels, only the band inside the box active, background = the half-width in
+/// nm (+ outside, - inside), grid class level set, the same names and metadata.
+std::vector<openvdb::FloatGrid::Ptr> signedDistanceLevelSets(const Phantom& phantom);
+
 /// Writes a phantom into \p dir (created if missing) following the file contract of
 /// docs/cli.md: `image.mrc` (em) or `image.tif` (lm), `image_clean.*`, `labels.vdb`,
-/// `sdf.vdb` (all signed distance grids) and `truth.json`. Returns the paths written.
+/// `sdf.vdb` (the narrow-band level sets) and `truth.json`. Returns the paths written.
 std::vector<std::string> writePhantom(const Phantom& phantom, const std::string& dir);
 
 } // namespace myomesh

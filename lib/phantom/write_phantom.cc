@@ -43,7 +43,8 @@ std::vector<std::string> writePhantom(const Phantom& phantom, const std::string&
     written.push_back(pathOf("image_clean"));
     writeVolume(*phantom.labels, pathOf("labels"), options);
     written.push_back(pathOf("labels"));
-    std::vector<VolumeConstPtr> sdfs(phantom.signedDistances.begin(), phantom.signedDistances.end());
+    const std::vector<openvdb::FloatGrid::Ptr> levelSets = signedDistanceLevelSets(phantom);
+    std::vector<VolumeConstPtr> sdfs(levelSets.begin(), levelSets.end());
     writeVdbGrids(sdfs, pathOf("sdf"), options);
     written.push_back(pathOf("sdf"));
 
