@@ -43,9 +43,13 @@ void expectCleanOutcome(const fs::path& path, const std::string& target = "")
     const CommandResult r = runMyomesh(readerCommand(path, target));
     ASSERT_TRUE(r.exitCode == 0 || r.exitCode == 1) << "exit " << r.exitCode << "\n" << r.err;
     if (r.exitCode == 1) {
+        // The error is the last line (warnings about what the reader had to guess may come first).
         const std::string prefix = "myomesh: error: " + path.string() + ": ";
-        EXPECT_EQ(r.err.rfind(prefix, 0), 0u) << r.err;
-        EXPECT_GT(r.err.size(), prefix.size() + 1) << "no problem stated: " << r.err;
+        const std::size_t line = r.err.rfind("myomesh: error: ");
+        ASSERT_NE(line, std::string::npos) << r.err;
+        EXPECT_TRUE(line == 0 || r.err[line - 1] == '\n') << r.err;
+        EXPECT_EQ(r.err.compare(line, prefix.size(), prefix), 0) << r.err;
+        EXPECT_GT(r.err.size(), line + prefix.size() + 1) << "no problem stated: " << r.err;
         EXPECT_EQ(r.err.find("std::"), std::string::npos) << "a standard library message: " << r.err;
     }
 }

@@ -133,3 +133,37 @@ TEST(Warnings, YeastStackWithDefaultContrastEnhancementIsMostlyForeground)
     EXPECT_EQ(strict.exitCode, 1);
     EXPECT_NE(strict.err.find("myomesh: error: --strict: 1 warning"), std::string::npos) << strict.err;
 }
+
+TEST(Warnings, ReadersSayWhenTheyGuess)
+{
+    // A VDB of two grids (the first is read), and one whose 0.5 voxel states no units (0.5 um,
+    // most likely, read as 0.5 nm): warnings in --json and on stderr, exit 1 with --strict.
+    openvdb::initialize();
+    ScratchDir dir;
+    auto first = openvdb::FloatGrid::create(0.0f), second = openvdb::FloatGrid::create(0.0f);
+    first->setName("density");
+    second->setName("labels");
+    first->tree().setValue(openvdb::Coord(0, 0, 0), 1.0f);
+    second->tree().setValue(openvdb::Coord(1, 0, 0), 2.0f);
+    openvdb::io::File(dir.file("two.vdb")).write({first, second});
+    auto tiny = openvdb::FloatGrid::create(0.0f);
+    tiny->setName("density");
+    tiny->setTransform(openvdb::math::Transform::createLinearTransform(0.05));
+    tiny->tree().setValue(openvdb::Coord(0, 0, 0), 1.0f);
+    openvdb::io::File(dir.file("um.vdb")).write({tiny});
+    const std::pair<std::string, std::string> cases[] = {{"two.vdb", "holds 2 grids ('density', 'labels'); reading the first"},
+                                                         {"um.vdb", "states no units and its voxel is 0.05"}};
+    for (const auto& [name, text] : cases) {
+        const CommandResult r = runMyomesh("info '" + dir.file(name) + "' --json");
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        EXPECT_TRUE(hasWarning(parse(r)["warnings"], dir.file(name), text)) << r.out;
+        EXPECT_NE(r.err.find("warning: " + dir.file(name)), std::string::npos) << r.err;
+        EXPECT_EQ(runMyomesh("info '" + dir.file(name) + "' --strict --quiet").exitCode, 1) << name;
+    }
+    // A file that states what it holds: nothing to say.
+    tiny->insertMeta("units", openvdb::StringMetadata("um"));
+    openvdb::io::File(dir.file("stated.vdb")).write({tiny});
+    const CommandResult stated = runMyomesh("info '" + dir.file("stated.vdb") + "' --json --quiet");
+    ASSERT_EQ(stated.exitCode, 0) << stated.err;
+    EXPECT_EQ(parse(stated)["warnings"], json::array()) << stated.out;
+}

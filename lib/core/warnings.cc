@@ -1,6 +1,7 @@
 #include "core/warnings.h"
 
 #include <iostream>
+#include <mutex>
 
 namespace myomesh {
 
@@ -14,6 +15,31 @@ nlohmann::json warningsJson(const Warnings& warnings)
 void printWarning(const Warning& warning)
 {
     std::cerr << "myomesh: warning: " << warning.subject << ": " << warning.message << std::endl;
+}
+
+namespace {
+std::mutex& sinkMutex()
+{
+    static std::mutex m;
+    return m;
+}
+WarningSink& sink()
+{
+    static WarningSink s = printWarning;
+    return s;
+}
+} // namespace
+
+void setWarningSink(WarningSink s)
+{
+    std::lock_guard<std::mutex> lock(sinkMutex());
+    sink() = s ? std::move(s) : WarningSink(printWarning);
+}
+
+void raiseWarning(const Warning& warning)
+{
+    std::lock_guard<std::mutex> lock(sinkMutex());
+    sink()(warning);
 }
 
 Warnings warningsFromJson(const nlohmann::json& j)

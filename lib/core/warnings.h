@@ -7,6 +7,8 @@
 /// stages' warnings into the manifest and the report.
 #include <nlohmann/json.hpp>
 
+#include <functional>
+
 #include <string>
 #include <vector>
 
@@ -25,6 +27,14 @@ nlohmann::json warningsJson(const Warnings& warnings);
 /// Prints `myomesh: warning: <subject>: <message>` on stderr (also under --quiet: a warning
 /// is part of the result, not progress).
 void printWarning(const Warning& warning);
+
+/// Where the warnings that library code raises on its own (a reader that has to guess a
+/// voxel size or a grid) go: printWarning by default; the CLI routes them into its `--json`
+/// list and `--strict`. Calls are serialized (a mutex), so a sink need not be thread-safe.
+using WarningSink = std::function<void(const Warning&)>;
+void setWarningSink(WarningSink sink);
+/// Hands \p warning to the sink.
+void raiseWarning(const Warning& warning);
 
 /// The inverse of warningsJson (a stage's JSON read back by `run`); ignores malformed entries.
 Warnings warningsFromJson(const nlohmann::json& j);

@@ -4,6 +4,7 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "core/volume_statistics.h"
+#include "core/warnings.h"
 #include "io/grid_stream_builder.h"
 
 #include <tbb/parallel_for.h>
@@ -264,7 +265,7 @@ VolumePtr readMrcAs(const std::string& path, const MrcHeader& m, const ReadOptio
         else known = false;
     }
     if (options.voxelSizeNm) voxel = *options.voxelSizeNm;
-    else if (!known) note(path + ": the header gives no voxel size (cella/mx); using 1 nm, set it with --voxel-size");
+    else if (!known) raiseWarning({path, "the header gives no voxel size (cella/mx); using 1 nm, set it with --voxel-size"});
     const openvdb::Vec3d origin(m.origin[0] / 10.0, m.origin[1] / 10.0, m.origin[2] / 10.0);
     checkTransformNm(path, voxel, origin);
     grid->setTransform(makeTransformNm(voxel, origin));

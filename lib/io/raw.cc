@@ -4,6 +4,7 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "core/volume.h"
+#include "core/warnings.h"
 #include "io/grid_stream_builder.h"
 #include "io/write_support.h"
 
@@ -217,7 +218,7 @@ VolumePtr readRaw(const std::string& path, const ReadOptions& options)
         source = "sidecar";
     } else {
         source = "unknown";
-        note(path + ": voxel size unknown; using 1 nm; set it with --voxel-size");
+        raiseWarning({path, "voxel size unknown; using 1 nm; set it with --voxel-size"});
     }
     const openvdb::Vec3d origin = (side && side->originNm) ? *side->originNm : openvdb::Vec3d(0.0);
     checkTransformNm(path, voxel, origin);

@@ -4,6 +4,7 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "core/volume.h"
+#include "core/warnings.h"
 #include "io/grid_stream_builder.h"
 #include "io/length_unit.h"
 #include "io/write_support.h"
@@ -571,8 +572,8 @@ VolumePtr readTiff(const std::string& path, const ReadOptions& options)
             source = spacing.source;
         } else {
             source = "unknown";
-            note(path + ": voxel size unknown (no ImageJ, OME or resolution tags); using 1 nm; "
-                        "set it with --voxel-size");
+            raiseWarning({path, "voxel size unknown (no ImageJ, OME or resolution tags); using 1 nm; "
+                                "set it with --voxel-size"});
         }
     }
     checkTransformNm(path, voxel);

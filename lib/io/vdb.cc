@@ -3,6 +3,7 @@
 #include "core/atomic_output.h"
 #include "core/error.h"
 #include "core/progress.h"
+#include "core/warnings.h"
 #include "io/check_vdb_layout.h"
 #include "io/length_unit.h"
 #include "io/write_support.h"
@@ -100,8 +101,9 @@ void convertUnitsToNm(openvdb::GridBase& grid, const std::string& path)
         const openvdb::Vec3d voxel = grid.transform().voxelSize();
         const double smallest = std::min({voxel.x(), voxel.y(), voxel.z()});
         if (smallest < 0.1)
-            note(path + ": grid '" + grid.getName() + "' states no units and its voxel is " +
-                 io_detail::formatNumber(smallest) + ", read as nm; if the file is in um, give --voxel-size in nm");
+            raiseWarning({path, "grid '" + grid.getName() + "' states no units and its voxel is " +
+                                    io_detail::formatNumber(smallest) +
+                                    ", read as nm; if the file is in um, give --voxel-size in nm"});
         return;
     }
     const double nmPerUnit = lengthUnitToNm(units->value());
@@ -169,8 +171,8 @@ VolumePtr readChosenGrid(const std::string& path, const ReadOptions& options)
         if (grids->size() > 1) {
             std::string names;
             for (const auto& g : *grids) names += (names.empty() ? "'" : ", '") + g->getName() + "'";
-            note(path + ": holds " + std::to_string(grids->size()) + " grids (" + names + "); reading the first, '" +
-                 chosen->getName() + "' (choose one with --grid)");
+            raiseWarning({path, "holds " + std::to_string(grids->size()) + " grids (" + names + "); reading the first, '" +
+                                    chosen->getName() + "' (choose one with --grid)"});
         }
     } else {
         std::string names;

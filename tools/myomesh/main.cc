@@ -67,6 +67,8 @@ int runMyomesh(int argc, const char* const* argv)
     }
 
     setQuiet(flags.quiet);
+    // A reader's guesses (no voxel size, no units, several grids) join the command's warnings.
+    setWarningSink([](const Warning& w) { reportWarnings({w}); });
     std::unique_ptr<tbb::global_control> threadLimit;
     if (flags.threads > 0)
         threadLimit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, flags.threads);
