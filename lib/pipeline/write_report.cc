@@ -142,7 +142,8 @@ json pipelineKeyNumbers(const json& manifest, const std::string& runDir)
     if (!skipped.empty()) k["skipped_stages"] = skipped;
     if (!tets.is_null()) {
         k["tetrahedral"] = {{"tetrahedra", tets.value("tetrahedra", 0)}, {"min_dihedral_deg", tets.value("min_dihedral_deg", 0.0)},
-                            {"max_dihedral_deg", tets.value("max_dihedral_deg", 0.0)}, {"regions", tets.value("regions", json::array())}};
+                            {"max_dihedral_deg", tets.value("max_dihedral_deg", 0.0)}, {"regions", tets.value("regions", json::array())},
+                            {"markers", tets.value("markers", json::array())}};
         // The smallest angle is one tetrahedron's; how many miss the bound says more.
         const json smoothing = tets.value("smoothing", json::object());
         if (smoothing.value("bound_deg", 0.0) > 0 && smoothing.contains("remaining_below")) {
@@ -305,8 +306,17 @@ std::string writePipelineReport(const json& manifest, const std::string& runDir,
                << (t.contains("slabs") ? " and, meshing in slabs, against the cut faces a second slab keeps" : "") << ")";
         if (t.contains("slabs"))
             md << "; meshed in " << t["slabs"] << " slabs, two TetGen runs at a time (docs/tetmesh.md: the volume differs from one run's by the vertices moved off the cuts)";
-        md << ".\n\n| region | tetrahedra | volume (nm³) |\n|---|---|---|\n";
-        for (const json& r : t["regions"]) md << "| " << r.value("id", 0) << " | " << r.value("tetrahedra", 0) << " | " << fmt(r.value("volume", 0.0), 6) << " |\n";
+        // The names are those the mesh files carry (MSH physical names, VTU field data, MDL
+        // objects); a solver's boundary conditions refer to the numbers.
+        md << ".\n\n| region | name | tetrahedra | volume (nm³) |\n|---|---|---|---|\n";
+        for (const json& r : t["regions"])
+            md << "| " << r.value("id", 0) << " | " << r.value("name", std::string("–")) << " | " << r.value("tetrahedra", 0) << " | "
+               << fmt(r.value("volume", 0.0), 6) << " |\n";
+        if (!t.value("markers", json::array()).empty()) {
+            md << "\n| face marker | name | faces |\n|---|---|---|\n";
+            for (const json& m : t["markers"])
+                md << "| " << m.value("id", 0) << " | " << m.value("name", std::string("–")) << " | " << m.value("faces", 0) << " |\n";
+        }
         md << "\n";
     }
     if (k.contains("jsr_thickness_nm")) {

@@ -175,6 +175,43 @@ std::string markerName(const TetMeshWriteOptions& o, int marker)
     return it != o.markerNames.end() ? it->second : "surface_" + std::to_string(marker);
 }
 
+/// Text for an XML attribute value.
+std::string xmlEscaped(const std::string& s)
+{
+    std::string r;
+    for (char c : s) {
+        if (c == '&') r += "&amp;";
+        else if (c == '<') r += "&lt;";
+        else if (c == '>') r += "&gt;";
+        else if (c == '"') r += "&quot;";
+        else if (c == '\n' || c == '\r') r += ' ';
+        else r += c;
+    }
+    return r;
+}
+
+/// A Gmsh physical name: quoted, with no escapes, so no '"' or line end inside.
+std::string mshName(std::string s)
+{
+    for (char& c : s)
+        if (c == '"' || c == '\n' || c == '\r') c = '_';
+    return s;
+}
+
+/// The names of the mesh's regions and face markers as comment lines ("<prefix> region 1:
+/// cytosol"), for the formats that have no other place for them; "" when none is named.
+std::string nameComments(const TetMesh& mesh, const TetMeshWriteOptions& o, const std::string& prefix)
+{
+    std::string s;
+    for (int r : std::set<int>(mesh.regions.begin(), mesh.regions.end()))
+        if (o.regionNames.count(r)) s += prefix + " region " + std::to_string(r) + ": " + o.regionNames.at(r) + "\n";
+    for (int m : std::set<int>(mesh.faceMarkers.begin(), mesh.faceMarkers.end()))
+        if (o.markerNames.count(m)) s += prefix + " face marker " + std::to_string(m) + ": " + o.markerNames.at(m) + "\n";
+    for (char& c : s)
+        if (c == '\r') c = ' ';
+    return s;
+}
+
 void checkMesh(const std::string& path, const TetMesh& mesh)
 {
     if (mesh.regions.size() != mesh.tetrahedra.size()) throw Error(path, "the mesh needs one region per tetrahedron");
@@ -232,7 +269,7 @@ void writeTetgenSet(const std::string& path, const TetMesh& mesh, const TetMeshW
 {
     const std::string stem = withoutExtension(path);
     TextFile node(stem + ".node"), ele(stem + ".ele"), face(stem + ".face");
-    const std::string comment = provenanceLines(o.provenance, "#");
+    const std::string comment = provenanceLines(o.provenance, "#") + nameComments(mesh, o, "#");
     node.put(comment);
     node.print("%zu 3 0 0\n", mesh.points.size());
     for (std::size_t i = 0; i < mesh.points.size(); ++i)
@@ -264,6 +301,14 @@ void writeVtu(const std::string& path, const TetMesh& mesh, const TetMeshWriteOp
     f.put("<?xml version=\"1.0\"?>\n");
     f.put(xmlComment(o.provenance));
     f.put("<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<UnstructuredGrid>\n");
+    // Region names as field data, one array per name holding [id, 3] (meshio's field_data of
+    // a Gmsh file, so both read alike; ParaView lists them in the Information panel).
+    std::string fieldData;
+    for (int r : std::set<int>(mesh.regions.begin(), mesh.regions.end()))
+        if (o.regionNames.count(r))
+            fieldData += "<DataArray type=\"Int32\" Name=\"" + xmlEscaped(o.regionNames.at(r)) + "\" NumberOfTuples=\"2\" format=\"ascii\">" +
+                         std::to_string(r) + " 3</DataArray>\n";
+    if (!fieldData.empty()) f.put("<FieldData>\n" + fieldData + "</FieldData>\n");
     f.print("<Piece NumberOfPoints=\"%zu\" NumberOfCells=\"%zu\">\n", mesh.points.size(), tets.size());
     f.put("<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"binary\">\n");
     putVtkBinary<double>(f, 3 * mesh.points.size(), [&](std::size_t i) { return mesh.points[i / 3][int(i % 3)]; });
@@ -289,8 +334,8 @@ void writeMsh(const std::string& path, const TetMesh& mesh, const TetMeshWriteOp
     const std::set<int> regions(mesh.regions.begin(), mesh.regions.end());
     const std::set<int> markers(mesh.faceMarkers.begin(), mesh.faceMarkers.end());
     f.print("$PhysicalNames\n%zu\n", regions.size() + markers.size());
-    for (int m : markers) f.print("2 %d \"%s\"\n", m, markerName(o, m).c_str());
-    for (int r : regions) f.print("3 %d \"%s\"\n", r, regionName(o, r).c_str());
+    for (int m : markers) f.print("2 %d \"%s\"\n", m, mshName(markerName(o, m)).c_str());
+    for (int r : regions) f.print("3 %d \"%s\"\n", r, mshName(regionName(o, r)).c_str());
     f.put("$EndPhysicalNames\n");
     f.print("$Nodes\n%zu\n", mesh.points.size());
     for (std::size_t i = 0; i < mesh.points.size(); ++i)
@@ -316,7 +361,11 @@ void writeDolfinXml(const std::string& path, const TetMesh& mesh, const TetMeshW
 {
     const std::vector<std::pair<int, int>> cells = faceCells(mesh, path);
     TextFile f(path), regionFile(withoutExtension(path) + "_region.xml");
-    const std::string comment = xmlComment(o.provenance);
+    std::string comment = xmlComment(o.provenance);
+    // DOLFIN's mesh_value_collection has no place for a value's name: a comment has them.
+    std::string names = nameComments(mesh, o, "");
+    for (std::size_t k = names.find("--"); k != std::string::npos; k = names.find("--", k)) names.replace(k, 2, "- -");
+    if (!names.empty()) comment += "<!--\n" + names + "-->\n";
     f.put("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     f.put(comment);
     f.put("<dolfin xmlns:dolfin=\"http://fenicsproject.org\">\n  <mesh celltype=\"tetrahedron\" dim=\"3\">\n");
@@ -377,6 +426,7 @@ void writeMcsf(const std::string& path, const TetMesh& mesh, const TetMeshWriteO
     }
     TextFile f(path);
     f.put(provenanceLines(o.provenance, "%"));
+    f.put(nameComments(mesh, o, "%"));
     f.put("\nmcsf_begin=1;\n\n");
     f.put("      dim=3;         % intrinsic manifold dimension\n");
     f.put("    dimii=3;         % imbedding manifold dimension\n");
@@ -425,18 +475,38 @@ void writeMdl(const std::string& path, const TetMesh& mesh, const TetMeshWriteOp
             tris.push_back(t);
         }
         const std::string name = markerName(o, m);
+        // MDL identifiers (the lexer's VAR): a letter, then letters, digits, '_' or '.'.
+        bool identifier = !name.empty() && std::isalpha(static_cast<unsigned char>(name[0]));
+        for (char c : name) identifier = identifier && (std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.');
+        if (!identifier)
+            throw Error(path, "cannot write: MDL object name '" + name + "' must start with a letter and hold only letters, digits, '_' and '.'");
         f.print("%s POLYGON_LIST\n{\n  VERTEX_LIST\n  {\n", name.c_str());
         for (int v : used) f.print("    [%.17g, %.17g, %.17g]\n", mesh.points[v][0] * 1e-3, mesh.points[v][1] * 1e-3, mesh.points[v][2] * 1e-3);
         f.put("  }\n  ELEMENT_CONNECTIONS\n  {\n");
         for (const Triangle& t : tris) f.print("    [%d, %d, %d]\n", t[0], t[1], t[2]);
+        // A named surface's region is its membrane (MCell: ttubule[membrane]); else the marker's.
+        const std::string region = o.markerNames.count(m) ? "membrane" : "marker_" + std::to_string(m);
         f.print("  }\n  DEFINE_SURFACE_REGIONS\n  {\n    %s\n    {\n      ELEMENT_LIST = [ALL_ELEMENTS]\n    }\n  }\n}\n\n",
-                ("marker_" + std::to_string(m)).c_str());
+                region.c_str());
     }
     f.close();
     f.commit();
 }
 
 } // namespace
+
+std::map<int, std::set<int>> enclosingMarkers(const TetMesh& mesh)
+{
+    std::map<int, std::set<int>> inside;
+    forEachMarkedFaceSide(mesh, [&](int face, int t, int k) {
+        const Triangle& f = mesh.faces[std::size_t(face)];
+        const Vec3& a = mesh.points[std::size_t(f[0])];
+        const Vec3 outward = OpenMesh::cross(mesh.points[std::size_t(f[1])] - a, mesh.points[std::size_t(f[2])] - a);
+        const Vec3& opposite = mesh.points[std::size_t(mesh.tetrahedra[std::size_t(t)][std::size_t(k)])];
+        if (OpenMesh::dot(outward, opposite - a) < 0) inside[mesh.regions[std::size_t(t)]].insert(mesh.faceMarkers[std::size_t(face)]);
+    });
+    return inside;
+}
 
 bool isTetMeshPath(const std::string& path)
 {

@@ -12,7 +12,9 @@
 #include "tetmesh/tetrahedralize.h"
 #include "tetmesh/tetrahedralize_in_slabs.h"
 
+#include <cctype>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <set>
 
@@ -31,7 +33,96 @@ struct TetmeshArgs {
     bool preserveSurface = false, noSmoothing = false;
     std::vector<int> holes;              ///< 1-based surface numbers whose inside is left empty
     std::vector<double> regionMaxVolume; ///< one per surface, 0: none
+    std::vector<std::string> names;      ///< one per surface (default: the name each file records)
+    std::string boundName = "bound", outsideName = "cytosol";
 };
+
+/// True for a name every format takes (an MDL identifier): a letter, then letters, digits, '_'.
+bool isPlainName(const std::string& name)
+{
+    bool ok = !name.empty() && std::isalpha(static_cast<unsigned char>(name[0]));
+    for (char c : name) ok = ok && (std::isalnum(static_cast<unsigned char>(c)) || c == '_');
+    return ok;
+}
+
+/// \p name (recorded in a surface file by another program, perhaps) as a plain name: other
+/// characters become '_', and a name not starting with a letter gets an 's' before it.
+std::string plainName(std::string name)
+{
+    for (char& c : name)
+        if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_') c = '_';
+    if (!name.empty() && !std::isalpha(static_cast<unsigned char>(name[0]))) name = "s" + name;
+    return name;
+}
+
+/// The names of the mesh's face markers and regions, from the surfaces' names: surface i's
+/// marker (i + 2, or "<name>_<m>" for each of its own markers) is its name, its interior
+/// region (i + 2) "<name>_lumen"; the bound's marker 1 and region 1 (the space between the
+/// bound and the surfaces) are \p boundName and \p outsideName. Unnamed surfaces keep the
+/// writers' fallbacks (surface_<m>, region_<id>).
+struct MeshNames {
+    std::map<int, std::string> markers, regions;
+    std::map<int, std::string> insideOfMarker; ///< the region name inside each marker's surface
+
+    MeshNames(const TetrahedralizeOptions& options, const std::vector<std::string>& surfaceNames, const TetmeshArgs& args)
+    {
+        std::set<int> ownMarkers;
+        for (std::size_t i = 0; i < options.surfaces.size(); ++i) {
+            const TriangleMesh& m = options.surfaces[i].mesh;
+            const std::string& name = surfaceNames[i];
+            const int id = static_cast<int>(i) + 2;
+            ownMarkers.insert(m.markers.begin(), m.markers.end());
+            if (name.empty()) continue;
+            if (m.markers.empty()) {
+                markers[id] = name;
+                insideOfMarker[id] = name + "_lumen";
+            } else {
+                for (int k : std::set<int>(m.markers.begin(), m.markers.end())) {
+                    markers[k] = name + "_" + std::to_string(k);
+                    insideOfMarker[k] = name + "_lumen";
+                }
+            }
+            if (options.surfaces[i].interior == SurfaceInterior::Region) regions[id] = name + "_lumen";
+        }
+        if (options.bound != BoundingDomain::None && !ownMarkers.count(options.boundMarker)) {
+            markers[options.boundMarker] = args.boundName;
+            insideOfMarker[options.boundMarker] = args.outsideName;
+        }
+        if (options.bound != BoundingDomain::None) regions[options.boundRegion] = args.outsideName;
+    }
+
+    /// Names the regions TetGen numbered itself (a pocket: another component of a surface
+    /// than the one its seed is in) after the surface they lie in, "<inside name>_<id>", and
+    /// makes every name unique (meshio keys Gmsh's physical groups by name alone).
+    void completeFor(const TetMesh& mesh)
+    {
+        const std::map<int, std::set<int>> enclosing = enclosingMarkers(mesh);
+        for (int r : std::set<int>(mesh.regions.begin(), mesh.regions.end())) {
+            if (regions.count(r)) continue;
+            const auto e = enclosing.find(r);
+            if (e != enclosing.end() && e->second.size() == 1 && insideOfMarker.count(*e->second.begin()))
+                regions[r] = insideOfMarker.at(*e->second.begin()) + "_" + std::to_string(r);
+        }
+        std::set<std::string> used;
+        for (auto* names : {&markers, &regions})
+            for (auto& [id, name] : *names)
+                if (!used.insert(name).second) used.insert(name += "_" + std::to_string(id));
+    }
+};
+
+/// [{id, name, faces}] of the mesh's face markers (name only when known).
+nlohmann::json markerTable(const TetMesh& mesh, const std::map<int, std::string>& names)
+{
+    std::map<int, std::size_t> faces;
+    for (int m : mesh.faceMarkers) ++faces[m];
+    nlohmann::json table = nlohmann::json::array();
+    for (const auto& [m, n] : faces) {
+        nlohmann::json row{{"id", m}, {"faces", n}};
+        if (names.count(m)) row["name"] = names.at(m);
+        table.push_back(row);
+    }
+    return table;
+}
 
 void runTetmesh(const TetmeshArgs& args, const CommonFlags& flags)
 {
@@ -46,10 +137,21 @@ void runTetmesh(const TetmeshArgs& args, const CommonFlags& flags)
         if (h < 1 || h > static_cast<int>(args.surfaces.size()))
             throw Error("--hole", "surface number " + std::to_string(h) + " is not between 1 and " + std::to_string(args.surfaces.size()));
 
+    if (!args.names.empty() && args.names.size() != args.surfaces.size())
+        throw Error("--names", "expected one name per surface (" + std::to_string(args.surfaces.size()) + ")");
+    for (const std::string& n : {args.boundName, args.outsideName})
+        if (!isPlainName(n)) throw Error("--bound-name/--outside-name", "'" + n + "' must start with a letter and hold only letters, digits and '_'");
+    for (const std::string& n : args.names)
+        if (!isPlainName(n)) throw Error("--names", "'" + n + "' must start with a letter and hold only letters, digits and '_'");
+
     TetrahedralizeOptions options;
+    std::vector<std::string> surfaceNames;
     for (std::size_t i = 0; i < args.surfaces.size(); ++i) {
         TetSurface s;
-        s.mesh = readMesh(args.surfaces[i]);
+        MeshFileInfo info;
+        s.mesh = readMesh(args.surfaces[i], &info);
+        // "surface" is what writers put where a name must be: no name.
+        surfaceNames.push_back(!args.names.empty() ? args.names[i] : info.name == "surface" ? "" : plainName(info.name));
         s.name = args.surfaces[i];
         s.interior = holes.count(static_cast<int>(i) + 1) ? SurfaceInterior::Hole : SurfaceInterior::Region;
         if (!args.regionMaxVolume.empty()) s.maxVolume = args.regionMaxVolume[i];
@@ -74,6 +176,8 @@ void runTetmesh(const TetmeshArgs& args, const CommonFlags& flags)
     options.timeLimitSeconds = args.timeLimit;
     options.subject = args.output;
 
+    MeshNames names(options, surfaceNames, args);
+    nlohmann::json markers;
     TetMeshWriteOptions write;
     write.provenance = processProvenance();
     TetrahedralizeSteps steps;
@@ -84,6 +188,10 @@ void runTetmesh(const TetmeshArgs& args, const CommonFlags& flags)
         };
     steps.besideReport = [&](const TetMesh& mesh, const std::string& switches) {
         write.provenance.parameters["tetgen_switches"] = switches; // with A if TetGen had to label a pocket
+        names.completeFor(mesh);
+        write.markerNames = names.markers;
+        write.regionNames = names.regions;
+        markers = markerTable(mesh, names.markers);
         writeTetMesh(args.output, mesh, write);
     };
     TetMeshReport report;
@@ -101,6 +209,9 @@ void runTetmesh(const TetmeshArgs& args, const CommonFlags& flags)
     reportWarnings(tetMeshWarnings(report, args.output));
 
     nlohmann::json j = tetMeshReportJson(report);
+    for (nlohmann::json& r : j["regions"])
+        if (names.regions.count(r["id"].get<int>())) r["name"] = names.regions.at(r["id"].get<int>());
+    j["markers"] = markers;
     j["output"] = args.output;
     j["outputs"] = tetMeshOutputPaths(args.output);
     j["switches"] = run.switches;
@@ -117,7 +228,8 @@ void runTetmesh(const TetmeshArgs& args, const CommonFlags& flags)
                   << seconds << " s (TetGen -" << run.switches
                   << (slabReport.cuts.empty() ? std::string() : ", in " + std::to_string(slabReport.cuts.size() + 1) + " slabs") << ")\n";
         for (const TetRegionReport& r : report.regions)
-            std::cerr << "  region " << r.id << ": " << r.tetrahedra << " tetrahedra, " << r.volume << " nm^3\n";
+            std::cerr << "  region " << r.id << (names.regions.count(r.id) ? " (" + names.regions.at(r.id) + ")" : std::string())
+                      << ": " << r.tetrahedra << " tetrahedra, " << r.volume << " nm^3\n";
     }
 }
 
@@ -156,6 +268,12 @@ Command addTetmeshCommand(CLI::App& app, CommonFlags& flags)
         ->capture_default_str()->check(CLI::NonNegativeNumber);
     sub->add_option("--time-limit", a->timeLimit, "Stop TetGen after this many seconds (0: no limit)");
     sub->add_option("--write-poly", a->polyPath, "Also write the piecewise linear complex as a TetGen .poly file");
+    sub->add_option("--names", a->names,
+                    "Surface names, one per surface (ttubule,jsr): face marker names and, with _lumen, the regions inside "
+                    "(default: the name each file records, as surface/improve/convert --name write it)")
+        ->delimiter(',');
+    sub->add_option("--bound-name", a->boundName, "Name of the bound's face marker (1)")->capture_default_str();
+    sub->add_option("--outside-name", a->outsideName, "Name of the region between the bound and the surfaces (1)")->capture_default_str();
     addCommonFlags(*sub, flags);
     return {sub, [a, &flags] { runTetmesh(*a, flags); }};
 }
