@@ -1,7 +1,7 @@
 #pragma once
 /// \file pack.h
 /// Sphere packings that turn a segmented object into a pseudo-molecule (the paper's
-/// section 2.4; docs/algorithms.md section 6).
+/// section 2.4; docs/meshing.md, `pack`).
 ///
 /// Boundary packing: one sphere on every object voxel whose depth below the object's
 /// boundary is h (within half a voxel). Depth is the distance from the voxel centre to the

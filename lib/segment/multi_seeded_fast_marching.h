@@ -1,7 +1,7 @@
 #pragma once
 /// \file multi_seeded_fast_marching.h
 /// Multi-seeded fast marching segmentation (Bajaj, Yu and Auer 2003; Yu and Bajaj 2005;
-/// docs/algorithms.md section 4): fronts started at seeds of several classes grow together
+/// docs/segmentation.md): fronts started at seeds of several classes grow together
 /// with speed F = exp(-alpha |grad I|); fronts of one class merge, fronts of different
 /// classes stop at their common boundary, per-class intensity ranges stop growth.
 #include "segment/seeds.h"

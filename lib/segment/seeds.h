@@ -1,7 +1,7 @@
 #pragma once
 /// \file seeds.h
-/// Seed points of the multi-seeded fast marching segmentation (docs/algorithms.md
-/// section 4): reading and writing seed files, automatic seeds as the critical points of a
+/// Seed points of the multi-seeded fast marching segmentation (docs/segmentation.md,
+/// Seeds): reading and writing seed files, automatic seeds as the critical points of a
 /// diffused gradient-vector field, and their classification by intensity and by distance to
 /// an already segmented class.
 #include <openvdb/openvdb.h>
