@@ -316,3 +316,36 @@ TEST(Mrc, LevelSetHeaderStatisticsPassMrcfileValidate)
                               path + "' >'" + dir.file("validate.txt") + "' 2>&1";
     EXPECT_EQ(std::system(check.c_str()), 0) << std::ifstream(dir.file("validate.txt")).rdbuf();
 }
+
+TEST(Mrc, OffsetBoxKeepsEveryVoxelsPositionAndMrcfileReadsIt)
+{
+    // A cropped mask (voxelize writes the mask's box): nxstart.. hold the first voxel's index
+    // and the header origin the transform's translation, so write -> read gives the same
+    // index box and world positions, with or without a translation.
+    ScratchDir dir;
+    initializeOpenVdb();
+    const openvdb::CoordBBox box(openvdb::Coord(-47, 12, -72), openvdb::Coord(-40, 20, -66));
+    for (const openvdb::Vec3d translation : {openvdb::Vec3d(0.0), openvdb::Vec3d(1.25, -0.5, 40.0)}) {
+        auto grid = openvdb::BoolGrid::create(false);
+        grid->setTransform(makeTransformNm(openvdb::Vec3d(2.0, 2.0, 3.0), translation));
+        setVolumeIndexBox(*grid, box);
+        grid->tree().setValueOn(openvdb::Coord(-42, 15, -70), true);
+        const std::string path = dir.file("mask.mrc");
+        writeMrc(*grid, path);
+        const VolumePtr back = readMrc(path);
+        EXPECT_EQ(volumeIndexBox(*back), box);
+        for (const openvdb::Coord c : {box.min(), box.max()})
+            EXPECT_NEAR((back->transform().indexToWorld(c) - grid->transform().indexToWorld(c)).length(), 0.0, 1e-5);
+        EXPECT_EQ(openvdb::gridPtrCast<openvdb::FloatGrid>(back)->tree().getValue(openvdb::Coord(-42, 15, -70)), 1.0f);
+    }
+    if (std::system("/usr/bin/python3 -c 'import mrcfile' >/dev/null 2>&1") != 0)
+        GTEST_SKIP() << "Debian's python3-mrcfile is not installed";
+    const std::string out = dir.file("header.txt");
+    const std::string check = "/usr/bin/python3 -c \"import mrcfile, sys; m = mrcfile.open(sys.argv[1]); h = m.header; "
+                              "print(int(h.nxstart), int(h.nystart), int(h.nzstart), [float(v) for v in h.origin.tolist()], "
+                              "m.data.shape, int(m.data[-70 + 72, 15 - 12, -42 + 47]))\" '" +
+                              dir.file("mask.mrc") + "' >'" + out + "' 2>&1";
+    ASSERT_EQ(std::system(check.c_str()), 0) << readFileBytes(out);
+    // The last file: translation (1.25, -0.5, 40) nm in Angstrom.
+    EXPECT_EQ(readFileBytes(out), "-47 12 -72 [12.5, -5.0, 400.0] (7, 9, 8) 1\n");
+}

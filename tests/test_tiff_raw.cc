@@ -309,13 +309,92 @@ TEST(TiffRoundTrip, SparseGridWritesItsBoxWithBackground)
     opt.active.lo = 0.5; // only 1.5 stays active
     auto back = openvdb::gridPtrCast<openvdb::FloatGrid>(readTiff(a, opt));
     ASSERT_TRUE(back);
-    EXPECT_EQ(volumeIndexBox(*back), CoordBBox(Coord(0), box.dim() - Coord(1)));
+    EXPECT_EQ(volumeIndexBox(*back), box); // the offset is kept (ImageJ origin)
     auto acc = back->getConstAccessor();
-    EXPECT_EQ(acc.getValue(Coord(0, 0, 0)), 1.5f);
-    EXPECT_TRUE(acc.isValueOn(Coord(0, 0, 0)));
-    EXPECT_FALSE(acc.isValueOn(Coord(24, 20, 10))); // -2.5 is outside the active range
-    EXPECT_EQ(acc.getValue(Coord(9, 5, 5)), 0.0f);
+    EXPECT_EQ(acc.getValue(Coord(-4, 10, 2)), 1.5f);
+    EXPECT_TRUE(acc.isValueOn(Coord(-4, 10, 2)));
+    EXPECT_FALSE(acc.isValueOn(Coord(20, 30, 12))); // -2.5 is outside the active range
+    EXPECT_EQ(acc.getValue(Coord(5, 15, 7)), 0.0f);
     EXPECT_EQ(back->activeVoxelCount(), 1u);
+}
+
+/// python3 with \p module (Debian's modules may sit beside another python3), or "".
+std::string pythonWith(const std::string& module)
+{
+    for (const char* py : {"/usr/bin/python3", "python3"})
+        if (std::system((std::string(py) + " -c 'import " + module + "' >/dev/null 2>&1").c_str()) == 0) return py;
+    return "";
+}
+
+TEST(TiffRoundTrip, OffsetAndTranslationKeepEveryVoxelsPosition)
+{
+    // A cropped mask (voxelize writes the mask's box, not the mesh's from index 0) and a grid
+    // whose transform also has a fraction of a voxel of translation: write -> read gives the
+    // same index box and the same world position for every voxel.
+    ScratchDir dir;
+    initializeOpenVdb();
+    for (const Vec3d translation : {Vec3d(0.0), Vec3d(1.25, -0.5, 40.0)}) {
+        auto grid = openvdb::BoolGrid::create(false);
+        grid->setTransform(makeTransformNm(Vec3d(2.0, 2.0, 3.0), translation));
+        const CoordBBox box(Coord(-47, 12, -72), Coord(-40, 20, -66));
+        setVolumeIndexBox(*grid, box);
+        grid->tree().setValueOn(box.min(), true);
+        grid->tree().setValueOn(Coord(-42, 15, -70), true);
+        const std::string path = dir.file("mask.tif");
+        writeTiff(*grid, path);
+        const VolumePtr back = readTiff(path);
+        // The whole voxels of the offset are the index box; a reader cannot tell which part of
+        // a fractional one was index and which translation, so there only positions count.
+        const CoordBBox backBox = volumeIndexBox(*back);
+        if (translation == Vec3d(0.0)) {
+            EXPECT_EQ(backBox, box);
+        }
+        EXPECT_EQ(backBox.dim(), box.dim());
+        const Coord shift = backBox.min() - box.min();
+        for (const Coord c : {box.min(), Coord(-42, 15, -70), box.max()}) {
+            const Vec3d want = grid->transform().indexToWorld(c), got = back->transform().indexToWorld(c + shift);
+            EXPECT_NEAR((want - got).length(), 0.0, 1e-6) << c << " " << translation;
+        }
+        auto acc = openvdb::gridPtrCast<openvdb::FloatGrid>(back)->getConstAccessor();
+        EXPECT_EQ(acc.getValue(Coord(-42, 15, -70) + shift), 255.0f);
+        EXPECT_EQ(acc.getValue(Coord(-41, 15, -70) + shift), 0.0f);
+    }
+    // tifffile reads the origin as ImageJ does: pixel p at (p - origin) * spacing.
+    const std::string py = pythonWith("tifffile");
+    if (py.empty()) GTEST_SKIP() << "python3 with tifffile not found (Debian: python3-tifffile)";
+    const std::string script = dir.file("origin.py"), out = dir.file("origin.txt");
+    std::ofstream(script) << "import sys, tifffile\n"
+                             "with tifffile.TiffFile(sys.argv[1]) as t:\n"
+                             "    m = t.imagej_metadata\n"
+                             "    print(m['xorigin'], m['yorigin'], m['zorigin'], m['unit'], t.series[0].shape)\n";
+    ASSERT_EQ(std::system((py + " '" + script + "' '" + dir.file("mask.tif") + "' >'" + out + "' 2>&1").c_str()), 0)
+        << myomesh::test::readFileBytes(out);
+    // The last grid: first voxel (-47, 12, -72) * (2, 2, 3) + (1.25, -0.5, 40) nm.
+    EXPECT_EQ(myomesh::test::readFileBytes(out), "46.375 -11.75 58.66666667 nm (7, 9, 8)\n");
+}
+
+TEST(TiffErrors, BadImageJOriginNamesTheFile)
+{
+    ScratchDir dir;
+    auto grid = makeGrid<openvdb::FloatGrid>(boxOf(4, 4, 4), Vec3d(1), [](int, int, int) { return 1.0f; });
+    const std::string path = dir.file("a.tif");
+    writeTiff(*grid, path);
+    // Rewrite the description with an origin beyond OpenVDB's coordinates.
+    {
+        TIFF* tif = TIFFOpen(path.c_str(), "r+");
+        ASSERT_TRUE(tif);
+        const std::string description = "ImageJ=1.11a\nimages=4\nunit=nm\nxorigin=1e12\n";
+        TIFFSetField(tif, TIFFTAG_IMAGEDESCRIPTION, description.c_str());
+        TIFFRewriteDirectory(tif);
+        TIFFClose(tif);
+    }
+    try {
+        readTiff(path);
+        FAIL() << "expected an error";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("xorigin"), std::string::npos) << e.what();
+    }
 }
 
 TEST(TiffRoundTrip, MaskLimitsActiveVoxels)

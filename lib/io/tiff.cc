@@ -233,6 +233,39 @@ TiffSpacing parseTiffSpacing(const std::string& description, double xResolution,
     return TiffSpacing{};
 }
 
+namespace {
+
+/// Where a stack's first pixel is, from ImageJ's calibration origin (`xorigin=`, `yorigin=`,
+/// `zorigin=`, in pixels: ImageJ puts pixel p at (p - origin) * pixel size). A whole number
+/// of pixels becomes the index of the first voxel (so a mask cropped from a grid keeps its
+/// indices through TIFF); a fraction of a pixel stays in the transform.
+struct ImageJOrigin {
+    openvdb::Coord start{0, 0, 0};     ///< index of the first voxel
+    openvdb::Vec3d fraction{0, 0, 0};  ///< the rest, in voxels, for the transform
+};
+
+ImageJOrigin parseImageJOrigin(const std::string& path, const std::string& description)
+{
+    ImageJOrigin result;
+    if (description.empty()) return result;
+    const char* keys[3] = {"xorigin", "yorigin", "zorigin"};
+    for (int a = 0; a < 3; ++a) {
+        const auto text = imageJValue(description, keys[a]);
+        if (!text) continue;
+        const auto value = parseNumber(*text);
+        constexpr double kLimit = double(1 << 30); // OpenVDB's coordinates are 32-bit
+        if (!value || std::abs(*value) > kLimit)
+            throw Error(path, std::string("bad ImageJ description: ") + keys[a] + "=" + *text +
+                                  " is not a pixel position within +-2^30");
+        const double first = -*value, whole = std::round(first);
+        result.start[a] = int(whole);
+        result.fraction[a] = std::abs(first - whole) < 1e-6 ? 0.0 : first - whole;
+    }
+    return result;
+}
+
+} // namespace
+
 // =======================================================================================
 // Reading
 
@@ -391,13 +424,15 @@ void decodePage(const std::string& path, const unsigned char* bytes, SampleType 
 
 template <typename GridT>
 typename GridT::Ptr readPages(TIFF* tif, const std::string& path, const ReadOptions& options, const PageInfo& first,
-                              tdir_t pages, std::FILE* contiguous, std::uint64_t contiguousOffset)
+                              tdir_t pages, std::FILE* contiguous, std::uint64_t contiguousOffset,
+                              const openvdb::Coord& start)
 {
     using ValueT = typename GridT::ValueType;
     StreamLayout layout;
     layout.columns = int(first.width);
     layout.rows = int(first.height);
     layout.sections = int(pages);
+    layout.start = start;
     GridStreamBuilder<GridT> builder(layout, options.active, ValueT(0), options.mask);
     const std::size_t sampleSize = sampleBytes(first.type);
     const std::size_t count = std::size_t(first.width) * first.height;
@@ -544,19 +579,20 @@ VolumePtr readTiff(const std::string& path, const ReadOptions& options)
         sections = tdir_t(imagejImages);
     }
 
+    const ImageJOrigin origin = parseImageJOrigin(path, imagej ? description : std::string());
     VolumePtr grid;
     switch (options.valueType) {
     case VolumeValueType::Float:
         grid = readPages<openvdb::FloatGrid>(tif.get(), path, options, first, sections, contiguous.get(),
-                                             contiguousOffset);
+                                             contiguousOffset, origin.start);
         break;
     case VolumeValueType::Int32:
         grid = readPages<openvdb::Int32Grid>(tif.get(), path, options, first, sections, contiguous.get(),
-                                             contiguousOffset);
+                                             contiguousOffset, origin.start);
         break;
     case VolumeValueType::Bool:
         grid = readPages<openvdb::BoolGrid>(tif.get(), path, options, first, sections, contiguous.get(),
-                                            contiguousOffset);
+                                            contiguousOffset, origin.start);
         break;
     }
 
@@ -576,8 +612,9 @@ VolumePtr readTiff(const std::string& path, const ReadOptions& options)
                                 "set it with --voxel-size"});
         }
     }
-    checkTransformNm(path, voxel);
-    grid->setTransform(makeTransformNm(voxel));
+    const openvdb::Vec3d translation = origin.fraction * voxel;
+    checkTransformNm(path, voxel, translation);
+    grid->setTransform(makeTransformNm(voxel, translation));
     recordSource(*grid, path, options.modality, first.type);
     grid->insertMeta("voxel_size_source", openvdb::StringMetadata(source));
     if (imagej || isOmeDescription(description))
@@ -708,8 +745,16 @@ void writeTiffTyped(const GridT& grid, const std::string& path, const WriteOptio
     checkFits(path, type, written);
 
     const openvdb::Vec3d voxel = voxelSizeNm(grid);
+    // The grid's offset as ImageJ's calibration origin (pixels; pixel p is at (p - origin) *
+    // voxel): the first voxel's position, so a cropped mask keeps its place (readTiff and
+    // tifffile's imagej_metadata read it back).
+    const openvdb::Vec3d firstVoxel = grid.transform().indexToWorld(box.min());
+    std::string origin;
+    if (firstVoxel != openvdb::Vec3d(0.0))
+        origin = "xorigin=" + formatNumber(-firstVoxel.x() / voxel.x()) + "\nyorigin=" +
+                 formatNumber(-firstVoxel.y() / voxel.y()) + "\nzorigin=" + formatNumber(-firstVoxel.z() / voxel.z()) + "\n";
     std::string description = "ImageJ=1.11a\nimages=" + std::to_string(dim.z()) + "\nslices=" +
-        std::to_string(dim.z()) + "\nunit=nm\nspacing=" + formatNumber(voxel.z()) + "\nloop=false\nmin=" +
+        std::to_string(dim.z()) + "\nunit=nm\nspacing=" + formatNumber(voxel.z()) + "\n" + origin + "loop=false\nmin=" +
         formatNumber(written.min > written.max ? 0.0 : written.min) + "\nmax=" +
         formatNumber(written.min > written.max ? 0.0 : written.max) + "\nmyomesh=" +
         oneLine(options.provenance.summary()) + "\n";
