@@ -55,6 +55,7 @@ add_library(myomesh_skeleton STATIC
   skeleton/skeleton_graph.cc
   skeleton/skeleton_statistics.cc
   skeleton/network_warnings.cc
+  skeleton/compare_network.cc
   skeleton/read_mask.cc)
 target_link_libraries(myomesh_skeleton PUBLIC myomesh_io)
 

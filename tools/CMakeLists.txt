@@ -7,6 +7,7 @@ add_executable(myomesh
   myomesh/command_isovalue.cc
   myomesh/command_segment.cc
   myomesh/command_skeleton.cc
+  myomesh/command_compare_network.cc
   myomesh/command_model.cc
   myomesh/command_mesh.cc
   myomesh/command_tetmesh.cc

@@ -11,6 +11,7 @@ Command addIsovalueCommand(CLI::App& app, CommonFlags& flags);
 /// enhance, bilateral, diffuse, preprocess
 std::vector<Command> addPreprocessCommands(CLI::App& app, CommonFlags& flags);
 Command addSkeletonCommand(CLI::App& app, CommonFlags& flags);
+Command addCompareNetworkCommand(CLI::App& app, CommonFlags& flags);
 /// seeds, segment
 std::vector<Command> addSegmentCommands(CLI::App& app, CommonFlags& flags);
 /// pack, density

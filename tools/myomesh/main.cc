@@ -27,6 +27,7 @@ std::vector<Command> addAllCommands(CLI::App& app, CommonFlags& flags)
         addPhantomCommand(app, flags),
         addIsovalueCommand(app, flags),
         addSkeletonCommand(app, flags),
+        addCompareNetworkCommand(app, flags),
     };
     for (auto& c : addPreprocessCommands(app, flags)) commands.push_back(c);
     for (auto& c : addSegmentCommands(app, flags)) commands.push_back(c);
