@@ -75,6 +75,7 @@ add_library(myomesh_mesh STATIC
   mesh/triangle_bvh.cc
   mesh/mesh_topology.cc
   mesh/mesh_quality.cc
+  mesh/orient_mesh.cc
   mesh/surface_topology_warnings.cc
   mesh/surface_departure.cc)
 target_include_directories(myomesh_mesh PUBLIC ${TETGEN_INCLUDE_DIR})

@@ -343,6 +343,20 @@ MeshQuality computeMeshQuality(const TriangleMesh& mesh, const MeshQualityOption
     return q;
 }
 
+std::string volumeUnavailableReason(const MeshQuality& q)
+{
+    std::vector<std::string> reasons;
+    if (q.triangles == 0) reasons.push_back("no triangles");
+    if (q.boundaryEdges > 0) reasons.push_back("open surface (" + std::to_string(q.boundaryEdges) + " boundary edges)");
+    if (q.nonmanifoldEdges > 0) reasons.push_back(std::to_string(q.nonmanifoldEdges) + " non-manifold edges");
+    if (q.inconsistentEdges > 0)
+        reasons.push_back("triangles not consistently oriented (" + std::to_string(q.inconsistentEdges) +
+                          " inconsistent edges; improve --reorient fixes that)");
+    std::string text;
+    for (std::size_t i = 0; i < reasons.size(); ++i) text += (i ? "; " : "") + reasons[i];
+    return text;
+}
+
 nlohmann::json qualityJson(const MeshQuality& q)
 {
     nlohmann::json j;
@@ -359,7 +373,14 @@ nlohmann::json qualityJson(const MeshQuality& q)
     j["components"] = q.components;
     j["genus"] = q.genus;
     j["area"] = q.area;
-    j["volume"] = q.volume;
+    // A number that is no volume would be read as one (MCell, the report): null and why.
+    const std::string unavailable = volumeUnavailableReason(q);
+    if (unavailable.empty()) {
+        j["volume"] = q.volume;
+    } else {
+        j["volume"] = nullptr;
+        j["volume_unavailable"] = unavailable;
+    }
     j["degenerate_triangles"] = q.degenerateTriangles;
     return j;
 }
@@ -377,7 +398,7 @@ Warnings meshQualityWarnings(const MeshQuality& q, const std::string& subject)
                                          " inconsistently oriented edges (two triangles run through each in the same "
                                          "direction): the triangles are not consistently oriented, so the volume (" +
                                          figure(q.volume) + " nm^3) and the normals are not meaningful; orient the "
-                                         "triangles consistently before improve, tetmesh or MCell"});
+                                         "triangles consistently before improve, tetmesh or MCell (improve --reorient)"});
     if (q.boundaryEdges > 0)
         warnings.push_back({subject, "open surface: " + std::to_string(q.boundaryEdges) +
                                          " boundary edges (holes), so the volume is not meaningful; improve and "
@@ -386,6 +407,10 @@ Warnings meshQualityWarnings(const MeshQuality& q, const std::string& subject)
         warnings.push_back({subject, std::to_string(q.nonmanifoldEdges) +
                                          " non-manifold edges (used by more than two triangles); improve and tetmesh "
                                          "need a manifold surface"});
+    if (volumeUnavailableReason(q).empty() && q.volume < 0.0)
+        warnings.push_back({subject, "the normals point inward (enclosed volume " + figure(q.volume) +
+                                         " nm^3 < 0): MCell and TetGen take the other side for the inside; improve "
+                                         "--reorient turns them outward"});
     return warnings;
 }
 

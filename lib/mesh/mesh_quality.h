@@ -31,7 +31,9 @@ struct MeshQuality {
     std::size_t components = 0;        ///< edge-connected components
     long genus = 0;                    ///< sum over closed components of (2 - chi) / 2
     double area = 0;                   ///< nm^2
-    double volume = 0;                 ///< nm^3, signed: positive for outward normals
+    /// nm^3, signed: positive for outward normals. The sum is always computed, but it is the
+    /// enclosed volume only when volumeUnavailableReason() is empty.
+    double volume = 0;
     std::size_t degenerateTriangles = 0; ///< zero area
     std::vector<std::size_t> angleHistogram; ///< 180 bins of one degree (every corner angle)
 };
@@ -46,13 +48,20 @@ struct MeshQualityOptions {
 /// number of threads.
 MeshQuality computeMeshQuality(const TriangleMesh& mesh, const MeshQualityOptions& options = {});
 
+/// Why \p quality's volume means nothing, or "" when it is the enclosed volume: it needs
+/// a closed (no boundary edges), manifold (no edge of three or more triangles) and
+/// consistently oriented (no inconsistent edges) surface with triangles.
+std::string volumeUnavailableReason(const MeshQuality& quality);
+
 /// The `quality` object of docs/cli.md plus `degenerate_triangles` and
-/// `inconsistent_edges` (histogram left out).
+/// `inconsistent_edges` (histogram left out). `volume` is null when it means nothing, and
+/// `volume_unavailable` then says why (volumeUnavailableReason).
 nlohmann::json qualityJson(const MeshQuality& quality);
 
 /// What makes \p quality's mesh unfit for improve, tetmesh and a meaningful volume, one
 /// warning each about \p subject (the file): inconsistently oriented edges (the volume is
-/// then not meaningful), boundary edges (an open surface) and non-manifold edges.
+/// then not meaningful), boundary edges (an open surface), non-manifold edges, and a
+/// closed consistent surface whose normals point inward (negative volume).
 Warnings meshQualityWarnings(const MeshQuality& quality, const std::string& subject);
 
 /// Pairs (i, j), i < j, sorted, of triangles that intersect other than in a shared vertex

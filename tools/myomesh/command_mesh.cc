@@ -11,6 +11,7 @@
 #include "mesh/improve_warnings.h"
 #include "mesh/mesh_file.h"
 #include "mesh/mesh_quality.h"
+#include "mesh/orient_mesh.h"
 #include "mesh/surface_topology_warnings.h"
 #include "mesh/voxelize_mesh.h"
 #include "skeleton/betti_numbers.h"
@@ -63,6 +64,8 @@ MeshWriteOptions meshWriteOptions(const std::string& surfaceName, const MeshExpo
     return o;
 }
 
+std::string volumeText(const MeshQuality& q);
+
 void printQualityText(const MeshQuality& q, const char* label, bool intersectionsCounted = true)
 {
     const std::string intersections =
@@ -70,11 +73,33 @@ void printQualityText(const MeshQuality& q, const char* label, bool intersection
     std::fprintf(stderr,
                  "%s%zu vertices, %zu triangles; angles %.2f to %.2f deg (%zu below 15, %zu above 150); "
                  "%zu boundary, %zu non-manifold, %zu inconsistently oriented edges; %s; %zu components, genus %ld; "
-                 "area %.6g nm^2, volume %.6g nm^3%s\n",
+                 "area %.6g nm^2, volume %s\n",
                  label, q.vertices, q.triangles, q.minAngleDeg, q.maxAngleDeg, q.anglesBelow15, q.anglesAbove150,
                  q.boundaryEdges, q.nonmanifoldEdges, q.inconsistentEdges, intersections.c_str(), q.components, q.genus,
-                 q.area, q.volume,
-                 q.boundaryEdges > 0 || q.inconsistentEdges > 0 ? " (not meaningful: see the warnings)" : "");
+                 q.area, volumeText(q).c_str());
+}
+
+/// The volume for the text report: "n/a" with the reason where it is no enclosed volume.
+std::string volumeText(const MeshQuality& q)
+{
+    const std::string unavailable = volumeUnavailableReason(q);
+    if (!unavailable.empty()) return "n/a (" + unavailable + ")";
+    char text[48];
+    std::snprintf(text, sizeof text, "%.6g nm^3", q.volume);
+    return text;
+}
+
+/// improve --reorient: the input oriented consistently and outward before it is improved;
+/// the counts on stderr, what could not be fixed as warnings.
+void reorientBeforeImproving(TriangleMesh& mesh, const std::string& input)
+{
+    const OrientReport r = orientMesh(mesh, input);
+    reportWarnings(orientWarnings(r, input));
+    if (!isQuiet())
+        std::cerr << "reoriented " << input << ": " << r.flippedTriangles << " of " << r.triangles
+                  << " triangles flipped; " << r.flippedComponents << " of " << r.components
+                  << " components turned outward, " << r.voidComponents << " voids, " << r.openComponents << " open, "
+                  << r.nonOrientableComponents << " not orientable\n";
 }
 
 struct SurfaceArgs {
@@ -152,7 +177,7 @@ struct ImproveArgs {
     ImproveOptions options;
     double coarsenEdge = -1.0, refineEdge = 0.0;
     std::vector<double> region;
-    bool noVolume = false;
+    bool noVolume = false, reorient = false;
     MeshExportArgs exportAs;
 };
 
@@ -161,6 +186,7 @@ void runImprove(ImproveArgs a, const CommonFlags& flags)
     checkMeshOutput(a.output);
     const auto start = std::chrono::steady_clock::now();
     TriangleMesh mesh = readMesh(a.input);
+    if (a.reorient) reorientBeforeImproving(mesh, a.input);
     const double readSeconds = secondsSince(start);
     // The self-intersections before and after are those the improvement's guard counts
     // (each a full pass over the triangles: not done twice).
@@ -363,6 +389,8 @@ std::vector<Command> addMeshCommands(CLI::App& app, CommonFlags& flags)
     improve->add_option("--refine", i->refineEdge, "Split edges longer than this (nm)");
     improve->add_option("--refine-region", i->region, "Refine only in this box: XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX (nm)")->delimiter(',');
     improve->add_flag("--no-volume", i->noVolume, "Do not restore the enclosed volume");
+    improve->add_flag("--reorient", i->reorient,
+                      "First orient the triangles consistently, each closed component outward (voids inward)");
     improve->add_option("--slabs", i->options.slabs,
                         "Improve in this many slabs across the longest axis, so the memory follows a slab "
                         "(0: one up to 8 M triangles, else one per 4 M)")
