@@ -113,4 +113,4 @@ add_library(myomesh_pipeline STATIC
   pipeline/run_pipeline.cc
   pipeline/write_report.cc
   pipeline/report_figures.cc)
-target_link_libraries(myomesh_pipeline PUBLIC myomesh_figures myomesh_io myomesh_mesh myomesh_core)
+target_link_libraries(myomesh_pipeline PUBLIC myomesh_figures myomesh_skeleton myomesh_io myomesh_mesh myomesh_core)

@@ -143,6 +143,21 @@ TEST(CliCompareNetwork, TrueLabelsOfTheLmPhantomAgainstTheirTruth)
         const CommandResult text = runMyomesh("compare-network " + dir.file("graph.json") + " " + dir.file("lm/truth.json"));
         EXPECT_NE(text.out.find("length within 300 nm: recall"), std::string::npos) << text.out;
     }
+    // run: the report scores the network whenever the input has a truth.
+    {
+        ScratchDir dir;
+        ASSERT_EQ(runMyomesh("phantom lm --out " + dir.file("lm") + " --dims 96,64,32 --seed 3 -q").exitCode, 0);
+        const CommandResult run = runMyomesh("run --preset lm-network " + dir.file("lm/image.tif") + " -o " + dir.file("run") + " -q");
+        ASSERT_EQ(run.exitCode, 0) << run.err;
+        std::ifstream manifestFile(dir.file("run/manifest.json"));
+        const auto manifest = nlohmann::json::parse(manifestFile);
+        const auto& network = manifest["key_numbers"]["against_truth"]["network"];
+        ASSERT_TRUE(network.is_object()) << manifest["key_numbers"].dump();
+        EXPECT_GT(network["length_recall"].get<double>(), 0.0);
+        EXPECT_LE(network["length_recall"].get<double>(), 1.0);
+        const std::string report = readFileBytes(dir.file("run/report.md"));
+        EXPECT_NE(report.find("Network against the truth (`compare-network`, 300 nm): length recall"), std::string::npos) << report;
+    }
     const CommandResult missing = runMyomesh("compare-network /nonexistent.json /nonexistent.json");
     EXPECT_EQ(missing.exitCode, 1);
     EXPECT_NE(missing.err.find("myomesh: error: /nonexistent.json: cannot open"), std::string::npos) << missing.err;

@@ -4,6 +4,7 @@
 #include "core/error.h"
 #include "pipeline/report_figures.h"
 #include "pipeline/run_pipeline.h"
+#include "skeleton/compare_network.h"
 
 #include <algorithm>
 #include <cmath>
@@ -101,12 +102,12 @@ std::string fmt(double v, int digits = 4)
 
 json pipelineKeyNumbers(const json& manifest, const std::string& runDir)
 {
-    (void)runDir;
     const json& config = manifest["configuration"];
     json k = json::object();
     json truth = readTruth(manifest.value("input", std::string()));
     json voxel = json::object(), surface = json::object(), tets = nullptr, network = nullptr;
     json thickness = json::object();
+    std::string graphFile; // the network's graph, to score against a truth
     for (const json& stage : manifest["stages"]) {
         if (!stage.contains("result") || stage["result"].is_null()) continue;
         const json& r = stage["result"];
@@ -124,7 +125,8 @@ json pipelineKeyNumbers(const json& manifest, const std::string& runDir)
                 entry["departure_from_isosurface_nm"] = r["departure_nm"]["input_to_result"];
             if (command == "improve" && r.contains("slabs")) entry["improved_in_slabs"] = r["slabs"].value("count", 0);
             surface[name] = entry; // improve comes after surface, so the improved mesh wins
-            if (name.find("jsr") != std::string::npos && q["area"].get<double>() > 0.0)
+            // A surface that is not closed and consistently oriented has no volume (null).
+            if (name.find("jsr") != std::string::npos && q["volume"].is_number() && q["area"].get<double>() > 0.0)
                 thickness["mesh_2V_over_A_nm"] = 2.0 * q["volume"].get<double>() / q["area"].get<double>();
         }
         // The jSR's half thickness: a sheet packed on a surface skeleton (not a boundary layer).
@@ -132,7 +134,11 @@ json pipelineKeyNumbers(const json& manifest, const std::string& runDir)
             r.contains("offset_nm"))
             thickness["skeleton_2x_local_radius_nm"] = 2.0 * r["offset_nm"].get<double>();
         if (command == "tetmesh") tets = r;
-        if (command == "skeleton" && r.contains("total_length_nm")) network = r;
+        if (command == "skeleton" && r.contains("total_length_nm")) {
+            network = r;
+            const std::string graph = stageOptions(stage, config).value("graph", std::string());
+            if (graph.size() > 1 && graph[0] == '@') graphFile = (fs::path(runDir) / graph.substr(1)).string();
+        }
     }
     k["voxel_volumes_nm3"] = voxel;
     k["surfaces"] = surface;
@@ -171,7 +177,7 @@ json pipelineKeyNumbers(const json& manifest, const std::string& runDir)
                     row["voxel_volume_nm3"] = voxel[name];
                     row["voxel_vs_truth_percent"] = percentDifference(voxel[name].get<double>(), c["volume_nm3"].get<double>());
                 }
-                if (surface.contains(name)) {
+                if (surface.contains(name) && surface[name]["volume_nm3"].is_number()) {
                     row["mesh_volume_nm3"] = surface[name]["volume_nm3"];
                     row["mesh_vs_truth_percent"] = percentDifference(surface[name]["volume_nm3"].get<double>(), c["volume_nm3"].get<double>());
                     if (voxel.contains(name))
@@ -186,6 +192,12 @@ json pipelineKeyNumbers(const json& manifest, const std::string& runDir)
             t["total_length_nm"] = {{"truth", truth["total_length_nm"]}, {"measured", network["total_length_nm"]},
                                     {"difference_percent", percentDifference(network["total_length_nm"].get<double>(),
                                                                              truth["total_length_nm"].get<double>())}};
+        }
+        // The network against the truth's tubes (compare-network at its default tolerance).
+        const std::string input = manifest.value("input", std::string());
+        if (truth.contains("segments") && !graphFile.empty() && fs::exists(graphFile)) {
+            const std::string truthFile = (fs::path(input).parent_path() / "truth.json").string();
+            t["network"] = networkComparisonJson(compareNetworks(readNetwork(graphFile), readNetwork(truthFile)));
         }
         k["against_truth"] = t;
     }
@@ -267,6 +279,27 @@ std::string writePipelineReport(const json& manifest, const std::string& runDir,
             md << "Total network length (section 4.3): truth " << fmt(t["total_length_nm"]["truth"].get<double>(), 6) << " nm, measured "
                << fmt(t["total_length_nm"]["measured"].get<double>(), 6) << " nm (" << fmt(t["total_length_nm"]["difference_percent"].get<double>(), 3)
                << " %)\n\n";
+        if (t.contains("network")) {
+            const json& c = t["network"];
+            const json &sk = c["skeleton"], &ref = c["reference"];
+            auto f = [&](const json& v, int digits = 4) { return fmt(v.get<double>(), digits); };
+            md << "Network against the truth (`compare-network`, " << f(c["tolerance_nm"]) << " nm): length recall "
+               << f(c["length_recall"], 3) << ", precision " << f(c["length_precision"], 3) << ".\n\n"
+               << "| | skeleton | truth |\n|---|---|---|\n"
+               << "| branches | " << sk["branches"] << " | " << ref["branches"] << " |\n"
+               << "| tips (matched) | " << sk["tips"] << " (" << c["tips_matched"] << ") | " << ref["tips"] << " |\n"
+               << "| junctions (matched) | " << sk["junctions"] << " (" << c["junctions_matched"] << ") | " << ref["junctions"] << " |\n"
+               << "| total length (nm) | " << f(sk["total_length_nm"], 6) << " | " << f(ref["total_length_nm"], 6) << " |\n"
+               << "| mean / median branch length (nm) | " << f(sk["mean_branch_length_nm"]) << " / " << f(sk["median_branch_length_nm"])
+               << " | " << f(ref["mean_branch_length_nm"]) << " / " << f(ref["median_branch_length_nm"]) << " |\n"
+               << "| orientation 0-30 / 30-60 / 60-90 deg (% of length) | " << f(sk["orientation_percent"]["0-30"], 3) << " / "
+               << f(sk["orientation_percent"]["30-60"], 3) << " / " << f(sk["orientation_percent"]["60-90"], 3) << " | "
+               << f(ref["orientation_percent"]["0-30"], 3) << " / " << f(ref["orientation_percent"]["30-60"], 3) << " / "
+               << f(ref["orientation_percent"]["60-90"], 3) << " |\n"
+               << "| Betti numbers [b0, b1] | " << sk["betti"].dump() << " | " << ref["betti"].dump() << " |\n\n"
+               << "Branch lengths: Wasserstein distance " << f(c["length_wasserstein_nm"]) << " nm, Kolmogorov-Smirnov "
+               << f(c["length_kolmogorov_smirnov"], 3) << ".\n\n";
+        }
     }
     if (!k["voxel_volumes_nm3"].empty() || !k["surfaces"].empty()) {
         md << "## Volumes (section 4.1)\n\n| object | voxel volume (nm³) | surface volume (nm³) | surface area (nm²) | triangles | angles (deg) | genus | "
@@ -278,7 +311,7 @@ std::string writePipelineReport(const json& manifest, const std::string& runDir,
             md << "| " << n << " | " << (k["voxel_volumes_nm3"].contains(n) ? fmt(k["voxel_volumes_nm3"][n].get<double>(), 6) : "–") << " | ";
             if (k["surfaces"].contains(n)) {
                 const json& s = k["surfaces"][n];
-                md << fmt(s["volume_nm3"].get<double>(), 6) << " | " << fmt(s["area_nm2"].get<double>(), 6) << " | " << s["triangles"] << " | "
+                md << (s["volume_nm3"].is_number() ? fmt(s["volume_nm3"].get<double>(), 6) : std::string("n/a")) << " | " << fmt(s["area_nm2"].get<double>(), 6) << " | " << s["triangles"] << " | "
                    << fmt(s["min_angle_deg"].get<double>(), 3) << " to " << fmt(s["max_angle_deg"].get<double>(), 3) << " | " << s["genus"] << " | ";
                 if (s.contains("departure_from_isosurface_nm"))
                     md << fmt(s["departure_from_isosurface_nm"]["mean"].get<double>(), 3) << " / "
