@@ -4,6 +4,7 @@
 // recipes do fit, and --strict turning a warning into exit 1 before any mesh is made.
 #include "test_support.h"
 
+#include "io/volume_file.h"
 #include "segment/segmentation_warnings.h"
 
 #include <gtest/gtest.h>
@@ -11,6 +12,8 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <random>
 
 using namespace myomesh::test;
 using nlohmann::json;
@@ -166,4 +169,47 @@ TEST(Warnings, ReadersSayWhenTheyGuess)
     const CommandResult stated = runMyomesh("info '" + dir.file("stated.vdb") + "' --json --quiet");
     ASSERT_EQ(stated.exitCode, 0) << stated.err;
     EXPECT_EQ(parse(stated)["warnings"], json::array()) << stated.out;
+}
+
+TEST(Warnings, LmNetworkOnStacksWithoutANetwork)
+{
+    // Issue 24's bad inputs: Poisson noise around a constant (no network at all), a flat field
+    // with a little noise, and a saturated stack. Noise gives warnings (and with --strict the
+    // run stops before any mesh), never a silent network; a constant stack is an error
+    // naming the file.
+    openvdb::initialize();
+    ScratchDir dir;
+    std::mt19937 random(5);
+    auto stack = [&](const std::string& name, const std::function<float()>& sample) {
+        openvdb::FloatGrid grid(0.0f);
+        grid.setTransform(openvdb::math::Transform::createLinearTransform(59.0));
+        auto a = grid.getAccessor();
+        for (int z = 0; z < 24; ++z)
+            for (int y = 0; y < 64; ++y)
+                for (int x = 0; x < 96; ++x) a.setValueOn(openvdb::Coord(x, y, z), sample());
+        myomesh::writeVolume(grid, dir.file(name));
+        return dir.file(name);
+    };
+    std::poisson_distribution<int> poisson100(100), poisson5(5);
+    const std::string noise = stack("noise.tif", [&] { return float(poisson100(random)); });
+    const std::string flat = stack("flat.tif", [&] { return float(500 + poisson5(random)); });
+    const std::string saturated = stack("saturated.tif", [] { return 65535.0f; });
+    for (const std::string& input : {noise, flat}) {
+        SCOPED_TRACE(input);
+        const std::string out = dir.file(fs::path(input).stem().string());
+        const CommandResult r = runMyomesh("run --preset lm-network " + input + " -o " + out + " --quiet --strict");
+        EXPECT_EQ(r.exitCode, 1) << r.err;
+        EXPECT_NE(r.err.find(": --strict:"), std::string::npos) << r.err;
+        EXPECT_FALSE(fs::exists(out + "/network.off"));
+        std::ifstream in(out + "/manifest.json");
+        const json manifest = json::parse(in, nullptr, false);
+        ASSERT_FALSE(manifest.is_discarded());
+        // The segmentation's foreground share, or the network length per volume, or both.
+        EXPECT_TRUE(hasWarning(manifest["warnings"], "ttubule", "of the image") ||
+                    hasWarning(manifest["warnings"], "labels.vdb", "um per um^3"))
+            << manifest["warnings"];
+    }
+    const CommandResult r = runMyomesh("run --preset lm-network " + saturated + " -o " + dir.file("saturated") + " --quiet");
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.err.find("preprocessed.vdb: the volume is constant"), std::string::npos) << r.err;
 }

@@ -94,7 +94,10 @@ int runMyomesh(int argc, const char* const* argv)
         std::cerr << "myomesh: " << e.what() << std::endl;
         return 128 + e.signal();
     } catch (const Error& e) {
-        std::cerr << "myomesh: error: " << e.subject() << ": " << e.problem() << std::endl;
+        // The library says "(input)" for a problem of the data it was given: the command's
+        // input file is what the user can act on.
+        const std::string subject = e.subject() == "(input)" ? subjectOf(running) : e.subject();
+        std::cerr << "myomesh: error: " << subject << ": " << e.problem() << std::endl;
         return 1;
     } catch (const std::bad_alloc&) {
         std::cerr << "myomesh: error: " << subjectOf(running) << ": out of memory" << std::endl;
