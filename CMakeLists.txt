@@ -36,6 +36,10 @@ find_package(TIFF REQUIRED)
 find_package(PNG REQUIRED)
 find_path(TETGEN_INCLUDE_DIR tetgen.h REQUIRED)
 find_library(TETGEN_LIBRARY tet REQUIRED)
+# TetGen has no CMake package: a target of our own, linked by the tetmesh stage only.
+add_library(TetGen::tet UNKNOWN IMPORTED)
+set_target_properties(TetGen::tet PROPERTIES IMPORTED_LOCATION "${TETGEN_LIBRARY}"
+  INTERFACE_INCLUDE_DIRECTORIES "${TETGEN_INCLUDE_DIR}")
 
 configure_file(lib/core/version.h.in ${CMAKE_BINARY_DIR}/generated/myomesh/version.h @ONLY)
 

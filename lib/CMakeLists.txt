@@ -77,9 +77,11 @@ add_library(myomesh_mesh STATIC
   mesh/mesh_quality.cc
   mesh/orient_mesh.cc
   mesh/surface_topology_warnings.cc
-  mesh/surface_departure.cc)
-target_include_directories(myomesh_mesh PUBLIC ${TETGEN_INCLUDE_DIR})
-target_link_libraries(myomesh_mesh PUBLIC myomesh_core OpenMeshCore ${TETGEN_LIBRARY})
+  mesh/surface_departure.cc
+  mesh/orient3d.cc)
+target_link_libraries(myomesh_mesh PUBLIC myomesh_core OpenMeshCore)
+# Shewchuk's error-free arithmetic needs each product and sum rounded on its own (no FMA).
+set_source_files_properties(mesh/orient3d.cc PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
 # Isosurfaces of density grids and the repairs that make them closed and oriented.
 add_library(myomesh_surface STATIC
@@ -99,7 +101,7 @@ add_library(myomesh_tetmesh STATIC
   tetmesh/tetrahedralize.cc
   tetmesh/tetrahedralize_in_slabs.cc
   tetmesh/tet_mesh_file.cc)
-target_link_libraries(myomesh_tetmesh PUBLIC myomesh_mesh)
+target_link_libraries(myomesh_tetmesh PUBLIC myomesh_mesh PRIVATE TetGen::tet)
 target_compile_definitions(myomesh_tetmesh PRIVATE TETLIBRARY)
 
 # Report figures: slices with the segmentation overlaid (PNG), renderings of surfaces (SVG).

@@ -3,7 +3,7 @@
 /// The quality report of a triangle mesh (docs/cli.md `quality` fields): angles,
 /// topology (boundary and non-manifold edges, components, genus from the Euler
 /// characteristic), self-intersections (a bounding-volume hierarchy of triangles and exact
-/// triangle-triangle tests on TetGen's robust orient3d), area and enclosed volume.
+/// triangle-triangle tests on Shewchuk's exact orient3d), area and enclosed volume.
 #include "core/provenance.h"
 #include "core/warnings.h"
 #include "mesh/triangle_mesh.h"

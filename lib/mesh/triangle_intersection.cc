@@ -1,6 +1,6 @@
 #include "mesh/triangle_intersection.h"
 
-#include <tetgen.h>
+#include "mesh/orient3d.h"
 
 #include <algorithm>
 #include <cmath>
@@ -9,25 +9,9 @@ namespace myomesh {
 
 namespace {
 
-/// Shewchuk's predicates need their machine constants set once. The static filter is off:
-/// its bound depends on the coordinate range passed to exactinit and is process-global,
-/// so it would be wrong for a mesh larger than the range it was set for; the adaptive
-/// (dynamic) filter alone is exact for all inputs.
-void initPredicates()
-{
-    static const bool done = [] {
-        exactinit(0, 0, 1, 1.0, 1.0, 1.0);
-        return true;
-    }();
-    (void)done;
-}
-
-inline int sign(double v) { return (v > 0) - (v < 0); }
-
 inline int orient(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d)
 {
-    return sign(orient3d(const_cast<double*>(a.data()), const_cast<double*>(b.data()), const_cast<double*>(c.data()),
-                         const_cast<double*>(d.data())));
+    return exactOrient3d(a.data(), b.data(), c.data(), d.data());
 }
 
 /// A point projected onto the coordinate plane that drops axis \p axis.
@@ -40,8 +24,8 @@ inline Point2 project(const Vec3& p, int axis) { return {p[(axis + 1) % 3], p[(a
 /// lifted points: rows (a-c, 0), (b-c, 0), (0, 0, 1).
 inline int orient2(const Point2& a, const Point2& b, const Point2& c)
 {
-    double A[3] = {a.u, a.v, 0}, B[3] = {b.u, b.v, 0}, C[3] = {c.u, c.v, 1}, D[3] = {c.u, c.v, 0};
-    return sign(orient3d(A, B, C, D));
+    const double A[3] = {a.u, a.v, 0}, B[3] = {b.u, b.v, 0}, C[3] = {c.u, c.v, 1}, D[3] = {c.u, c.v, 0};
+    return exactOrient3d(A, B, C, D);
 }
 
 /// The axis to drop so that non-degenerate triangle (a, b, c) keeps a non-zero area in
@@ -145,13 +129,11 @@ bool triTri3d(const Vec3& p1, const Vec3& q1, const Vec3& r1, const Vec3& p2, co
 
 int orient3dSign(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d)
 {
-    initPredicates();
     return orient(a, b, c, d);
 }
 
 bool isDegenerateTriangle(const Vec3& a, const Vec3& b, const Vec3& c)
 {
-    initPredicates();
     // Collinear in 3D iff collinear in all three coordinate projections.
     for (int axis = 0; axis < 3; ++axis)
         if (orient2(project(a, axis), project(b, axis), project(c, axis)) != 0) return false;
@@ -161,7 +143,6 @@ bool isDegenerateTriangle(const Vec3& a, const Vec3& b, const Vec3& c)
 bool trianglesIntersect(const Vec3& p1, const Vec3& q1, const Vec3& r1, const Vec3& p2, const Vec3& q2,
                         const Vec3& r2)
 {
-    initPredicates();
     // Signs of T1's vertices against the plane of T2, and the reverse.
     const int dp1 = orient(p2, q2, p1, r2), dq1 = orient(p2, q2, q1, r2), dr1 = orient(p2, q2, r1, r2);
     if (dp1 * dq1 > 0 && dp1 * dr1 > 0) return false;
@@ -197,7 +178,6 @@ bool trianglesIntersect(const Vec3& p1, const Vec3& q1, const Vec3& r1, const Ve
 
 bool segmentIntersectsTriangle(const Vec3& a, const Vec3& b, const Vec3& t0, const Vec3& t1, const Vec3& t2)
 {
-    initPredicates();
     const int oa = orient(t0, t1, t2, a), ob = orient(t0, t1, t2, b);
     if (oa * ob > 0) return false;
     if (oa == 0 && ob == 0) {
@@ -225,7 +205,6 @@ bool meshTrianglesIntersect(const std::vector<Vec3>& v, const Triangle& s, const
     if (shared == 0)
         return trianglesIntersect(P(s[0]), P(s[1]), P(s[2]), P(t[0]), P(t[1]), P(t[2]));
     if (shared == 3) return true; // the same triangle twice
-    initPredicates();
     if (shared == 1) {
         // s = (p, a, b), t = (p, c, d). Their intersection is convex and contains p; it is
         // more than p iff edge ab meets t or edge cd meets s.

@@ -2,13 +2,13 @@
 /// \file triangle_intersection.h
 /// Exact triangle-triangle intersection tests (Guigue & Devillers, "Fast and robust
 /// triangle-triangle overlap test using orientation predicates", JGT 2003), evaluated with
-/// Shewchuk's adaptive exact orient3d from TetGen, so the answer is exact for any double
+/// Shewchuk's exact orient3d (mesh/orient3d.h), so the answer is exact for any double
 /// coordinates. Triangles are closed sets: touching counts as intersecting.
 #include "mesh/triangle_mesh.h"
 
 namespace myomesh {
 
-/// Sign (-1, 0, 1) of the determinant [a-d; b-d; c-d] (TetGen/Shewchuk orient3d): positive
+/// Sign (-1, 0, 1) of the determinant [a-d; b-d; c-d] (Shewchuk's orient3d): positive
 /// when \p d lies below the plane of a, b, c (a, b, c counter-clockwise seen from above).
 int orient3dSign(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d);
 
