@@ -8,7 +8,9 @@ set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
-add_compile_options(-Wall -Wextra -Wno-deprecated-declarations)
+# Deprecation warnings stay on: the deprecated OpenVDB calls still made are bracketed where
+# they are (OPENVDB_NO_DEPRECATION_WARNING_BEGIN/END).
+add_compile_options(-Wall -Wextra)
 
 # Fuzzing build (tests/fuzz/README.md): clang, everything under AddressSanitizer and
 # UndefinedBehaviorSanitizer with libFuzzer's coverage instrumentation; adds the fuzz_*
@@ -23,10 +25,17 @@ if(MYOMESH_FUZZ)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
-# Debian's libopenvdb-dev ships FindOpenVDB.cmake under the multiarch cmake folder.
-list(APPEND CMAKE_MODULE_PATH
-  /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB
-  /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
+# OpenVDB ships a find module, not a package config: Debian's libopenvdb-dev puts it in the
+# multiarch folder (lib/<arch>/cmake/OpenVDB), a source build in lib/cmake/OpenVDB.
+# cmake/myomeshConfig.cmake.in looks for it the same way.
+find_path(MYOMESH_OPENVDB_MODULE_DIR FindOpenVDB.cmake
+  PATHS ${CMAKE_PREFIX_PATH} ${CMAKE_SYSTEM_PREFIX_PATH}
+  PATH_SUFFIXES lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB lib/cmake/OpenVDB lib64/cmake/OpenVDB
+  NO_DEFAULT_PATH
+  DOC "Folder of OpenVDB's FindOpenVDB.cmake")
+if(MYOMESH_OPENVDB_MODULE_DIR)
+  list(APPEND CMAKE_MODULE_PATH ${MYOMESH_OPENVDB_MODULE_DIR})
+endif()
 find_package(OpenVDB REQUIRED COMPONENTS openvdb)
 find_package(TBB REQUIRED)
 find_package(OpenMesh REQUIRED)

@@ -558,7 +558,9 @@ void expectPhantomFiles(const Phantom& phantom, const std::string& imageName)
         EXPECT_NEAR(grid->background(), 3.0 * voxelSizeNm(*grid).x(), 1e-4);
         EXPECT_LT(grid->activeVoxelCount(), volumeIndexBox(*grid).volume()); // a narrow band
         float lo = 0, hi = 0;
+        OPENVDB_NO_DEPRECATION_WARNING_BEGIN // Grid::evalMinMax: deprecated in OpenVDB 10
         grid->evalMinMax(lo, hi);
+        OPENVDB_NO_DEPRECATION_WARNING_END
         EXPECT_GE(lo, -grid->background() - 1e-4f);
         EXPECT_LE(hi, grid->background() + 1e-4f);
     }

@@ -37,7 +37,11 @@ TriangleMesh extractSurface(const openvdb::FloatGrid& density, const SurfaceOpti
     if (!std::isfinite(iso)) throw Error(subject, "the isovalue is not finite");
     if (!(options.adaptivity >= 0.0 && options.adaptivity <= 1.0)) throw Error("--adaptivity", "must be in [0, 1]");
     float lo = 0.0f, hi = 0.0f;
+    // Deprecated in OpenVDB 10 for tools::minMax; kept so that the range (and the error
+    // message quoting it) stays the same.
+    OPENVDB_NO_DEPRECATION_WARNING_BEGIN
     density.evalMinMax(lo, hi);
+    OPENVDB_NO_DEPRECATION_WARNING_END
     const float background = density.background();
     lo = std::min(lo, background);
     hi = std::max(hi, background);
