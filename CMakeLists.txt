@@ -50,10 +50,12 @@ add_library(TetGen::tet UNKNOWN IMPORTED)
 set_target_properties(TetGen::tet PROPERTIES IMPORTED_LOCATION "${TETGEN_LIBRARY}"
   INTERFACE_INCLUDE_DIRECTORIES "${TETGEN_INCLUDE_DIR}")
 
+include(GNUInstallDirs) # before lib/: its install include folder is CMAKE_INSTALL_INCLUDEDIR
 configure_file(lib/core/version.h.in ${CMAKE_BINARY_DIR}/generated/myomesh/version.h @ONLY)
 
 add_subdirectory(lib)
 add_subdirectory(tools)
+include(cmake/install.cmake)
 if(MYOMESH_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()

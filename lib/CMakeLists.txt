@@ -8,7 +8,11 @@ add_library(myomesh_core STATIC
   core/volume_statistics.cc
   core/gaussian_blur.cc
   core/warnings.cc)
-target_include_directories(myomesh_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+# Installed: include/myomesh holds the stage folders and myomesh/version.h (cmake/install.cmake).
+target_include_directories(myomesh_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}> $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/generated>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/myomesh> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(myomesh_core PUBLIC cxx_std_17)
 target_link_libraries(myomesh_core PUBLIC OpenVDB::openvdb TBB::tbb nlohmann_json::nlohmann_json)
 
 add_library(myomesh_io STATIC

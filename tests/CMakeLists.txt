@@ -31,3 +31,15 @@ foreach(src ${test_sources})
   endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
+
+# The installed package: `cmake --install` into a scratch prefix, then tests/consumer
+# configured, built and run against it (3 s; needs the libraries and the program built).
+# Not in the fuzz build, whose sanitizer flags the consumer would not have.
+if(NOT MYOMESH_FUZZ)
+  add_test(NAME Install.Consumer COMMAND ${CMAKE_COMMAND}
+    -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
+    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_consumer -DGENERATOR=${CMAKE_GENERATOR}
+    -DCXX_COMPILER=${CMAKE_CXX_COMPILER} -DBUILD_TYPE=${CMAKE_BUILD_TYPE}
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check_install.cmake)
+  set_tests_properties(Install.Consumer PROPERTIES TIMEOUT 300)
+endif()
