@@ -6,12 +6,11 @@
 #include "core/atomic_output.h"
 #include "core/error.h"
 #include "core/provenance.h"
+#include "io/sample_type.h"
 #include "io/vdb.h"
 #include "io/volume_file.h"
 
-#include <cerrno>
 #include <filesystem>
-#include <fstream>
 
 namespace myomesh {
 
@@ -37,7 +36,9 @@ std::vector<std::string> writePhantom(const Phantom& phantom, const std::string&
 
     const WriteOptions options;
     std::vector<std::string> written;
-    writeVolume(*phantom.image, pathOf("image"), options);
+    WriteOptions imageOptions = options;
+    if (!phantom.imageSampleType.empty()) imageOptions.sampleType = parseSampleType(phantom.imageSampleType);
+    writeVolume(*phantom.image, pathOf("image"), imageOptions);
     written.push_back(pathOf("image"));
     writeVolume(*phantom.cleanImage, pathOf("image_clean"), options);
     written.push_back(pathOf("image_clean"));
@@ -52,14 +53,7 @@ std::vector<std::string> writePhantom(const Phantom& phantom, const std::string&
     truth["files"] = files;
     truth["generator"] = nlohmann::json::parse(options.provenance.toJson());
     const std::string truthPath = pathOf("truth");
-    AtomicOutput output(truthPath);
-    {
-        std::ofstream out(output.temporaryPath());
-        out << truth.dump(2) << '\n';
-        out.close();
-        if (!out) throw Error(truthPath, "cannot write: " + systemErrorMessage(errno));
-    }
-    output.commit();
+    writeFileAtomically(truthPath, truth.dump(2) + "\n");
     written.push_back(truthPath);
     return written;
 }

@@ -175,23 +175,17 @@ void writeSeeds(const std::string& path, const std::vector<Seed>& seeds)
     for (const Seed& s : seeds)
         if (s.className.find_first_of(",\n\r") != std::string::npos)
             throw Error(path, "class name '" + s.className + "' contains a comma or a line break");
-    AtomicOutput output(path);
-    {
-        std::ofstream out(output.temporaryPath());
-        if (!out) throw Error(path, "cannot write: " + systemErrorMessage(errno));
-        std::string summary = processProvenance().summary();
-        std::replace(summary.begin(), summary.end(), '\n', ' ');
-        out << "# " << summary << "\n";
-        out << "x_nm,y_nm,z_nm,class\n";
-        char buffer[128];
-        for (const Seed& s : seeds) {
-            std::snprintf(buffer, sizeof buffer, "%.17g,%.17g,%.17g,", s.positionNm.x(), s.positionNm.y(), s.positionNm.z());
-            out << buffer << s.className << "\n";
-        }
-        out.flush();
-        if (!out) throw Error(path, "write error: " + systemErrorMessage(errno));
+    std::ostringstream out;
+    std::string summary = processProvenance().summary();
+    std::replace(summary.begin(), summary.end(), '\n', ' ');
+    out << "# " << summary << "\n";
+    out << "x_nm,y_nm,z_nm,class\n";
+    char buffer[128];
+    for (const Seed& s : seeds) {
+        std::snprintf(buffer, sizeof buffer, "%.17g,%.17g,%.17g,", s.positionNm.x(), s.positionNm.y(), s.positionNm.z());
+        out << buffer << s.className << "\n";
     }
-    output.commit();
+    writeFileAtomically(path, out.str());
 }
 
 Coord seedVoxel(const openvdb::GridBase& grid, const Seed& seed)

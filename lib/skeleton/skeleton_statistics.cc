@@ -10,26 +10,12 @@
 #include <cmath>
 #include <cstdio>
 #include <deque>
-#include <fstream>
 #include <sstream>
 
 namespace myomesh {
 namespace {
 
 using openvdb::Vec3d;
-
-void writeTextAtomically(const std::string& path, const std::string& text)
-{
-    AtomicOutput out(path);
-    {
-        std::ofstream file(out.temporaryPath(), std::ios::binary);
-        if (!file) throw Error(path, "cannot write: " + systemErrorMessage(errno));
-        file << text;
-        file.flush();
-        if (!file) throw Error(path, "cannot write: " + systemErrorMessage(errno));
-    }
-    out.commit();
-}
 
 std::string provenanceLine() { return processProvenance().summary(); }
 
@@ -230,7 +216,7 @@ nlohmann::json graphToJson(const SkeletonGraph& g, const SkeletonSummary& summar
 
 void writeGraphJson(const SkeletonGraph& graph, const SkeletonSummary& summary, const std::string& path)
 {
-    writeTextAtomically(path, graphToJson(graph, summary).dump(1) + "\n");
+    writeFileAtomically(path, graphToJson(graph, summary).dump(1) + "\n");
 }
 
 void writeSwc(const SkeletonGraph& g, const std::string& path)
@@ -298,7 +284,7 @@ void writeSwc(const SkeletonGraph& g, const std::string& path)
            "6 = tip, 0 = path point\n";
     out << "# " << g.components << " trees (one per component), " << brokenLoops << " loops broken\n";
     out << loops.str() << body.str();
-    writeTextAtomically(path, out.str());
+    writeFileAtomically(path, out.str());
 }
 
 void writeBranchCsv(const SkeletonGraph& g, const std::string& path)
@@ -316,7 +302,7 @@ void writeBranchCsv(const SkeletonGraph& g, const std::string& path)
             << fixed(b.lengthNm, 3) << ',' << fixed(b.euclideanLengthNm, 3) << ',' << fixed(b.voxelPathLengthNm, 3) << ','
             << branchTypeName(b.type) << ',' << fixed(b.meanOrientationDeg, 3) << '\n';
     }
-    writeTextAtomically(path, out.str());
+    writeFileAtomically(path, out.str());
 }
 
 void writeOrientationHistogramCsv(const SkeletonSummary& s, const std::string& path)
@@ -326,7 +312,7 @@ void writeOrientationHistogramCsv(const SkeletonSummary& s, const std::string& p
     out << "# angle of skeleton segments to the long axis (90 = transverse), percent of total length\n";
     out << "bin_lo_deg,bin_hi_deg,percent_length\n";
     for (int i = 0; i < 9; ++i) out << 10 * i << ',' << 10 * (i + 1) << ',' << fixed(s.orientationHistogram[i], 4) << '\n';
-    writeTextAtomically(path, out.str());
+    writeFileAtomically(path, out.str());
 }
 
 void writeLengthHistogramCsv(const SkeletonSummary& s, const std::string& path)
@@ -339,7 +325,7 @@ void writeLengthHistogramCsv(const SkeletonSummary& s, const std::string& path)
     const auto& h = s.lengthHistogram;
     for (std::size_t i = 0; i < h.counts.size(); ++i)
         out << number(h.edgesNm[i], 10) << ',' << number(h.edgesNm[i + 1], 10) << ',' << h.counts[i] << '\n';
-    writeTextAtomically(path, out.str());
+    writeFileAtomically(path, out.str());
 }
 
 std::string orientationHistogramSvg(const SkeletonSummary& s)
@@ -361,12 +347,12 @@ std::string lengthHistogramSvg(const SkeletonSummary& s)
 
 void writeOrientationHistogramSvg(const SkeletonSummary& s, const std::string& path)
 {
-    writeTextAtomically(path, orientationHistogramSvg(s));
+    writeFileAtomically(path, orientationHistogramSvg(s));
 }
 
 void writeLengthHistogramSvg(const SkeletonSummary& s, const std::string& path)
 {
-    writeTextAtomically(path, lengthHistogramSvg(s));
+    writeFileAtomically(path, lengthHistogramSvg(s));
 }
 
 } // namespace myomesh
