@@ -16,7 +16,6 @@
 
 #include <algorithm>
 #include <array>
-#include <cerrno>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -272,20 +271,6 @@ std::vector<std::pair<int, int>> sortedIntersectingPairs(const TriangleMesh& mes
 }
 
 
-/// Writes \p text to \p path atomically.
-void writeTextFile(const std::string& path, const std::string& text)
-{
-    AtomicOutput output(path);
-    {
-        std::FILE* f = std::fopen(output.temporaryPath().c_str(), "wb");
-        if (!f) throw Error(path, "cannot write: " + systemErrorMessage(errno));
-        const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
-        const int err = errno;
-        if (std::fclose(f) != 0 || !ok) throw Error(path, "cannot write: " + systemErrorMessage(ok ? errno : err));
-    }
-    output.commit();
-}
-
 } // namespace
 
 double enclosedVolume(const TriangleMesh& mesh)
@@ -422,7 +407,7 @@ void writeAngleHistogramCsv(const std::string& path, const MeshQuality& quality,
     out << "# " << summary << "\nangle_deg_low,angle_deg_high,count\n";
     for (std::size_t k = 0; k < quality.angleHistogram.size(); ++k)
         out << k << ',' << k + 1 << ',' << quality.angleHistogram[k] << '\n';
-    writeTextFile(path, out.str());
+    writeFileAtomically(path, out.str());
 }
 
 void writeAngleHistogramSvg(const std::string& path, const MeshQuality& quality, const std::string& title)
@@ -472,7 +457,7 @@ void writeAngleHistogramSvg(const std::string& path, const MeshQuality& quality,
         << "<text x=\"18\" y=\"" << top + height / 2 << "\" text-anchor=\"middle\" transform=\"rotate(-90 18 "
         << top + height / 2 << ")\">corners</text>\n"
         << "</svg>\n";
-    writeTextFile(path, out.str());
+    writeFileAtomically(path, out.str());
 }
 
 } // namespace myomesh
