@@ -597,4 +597,64 @@ TEST(LmPhantom, DimsSetTheStackSize)
     EXPECT_THROW(makeLmPhantom({1, 1.0, {4, 40, 24}}), Error);
 }
 
+TEST(LmPhantom, ImageModelFamily)
+{
+    // What real stacks vary in: anisotropic voxels (70 x 70 x 200 nm), a wider z PSF, thinner
+    // tubes, uneven illumination, detector counts. Two seeds each: labels agree with the
+    // distances, the label volume with the supersampled one, counts are whole and uint16,
+    // the brightness falls across y as asked.
+    using namespace myomesh;
+    for (std::uint64_t seed : {2u, 3u}) {
+        PhantomOptions o;
+        o.seed = seed;
+        o.dims = {96, 64, 24};
+        o.lm.voxelSizeNm = Vec3d(70, 70, 200);
+        o.lm.psfSigmaZNm = 420;
+        o.lm.tubeRadiusNm = 100;
+        o.lm.illuminationGradient = 0.5;
+        o.lm.photons = 40;
+        o.lm.readNoiseCounts = 2;
+        const Phantom p = makeLmPhantom(o);
+        EXPECT_EQ(p.truth["voxel_size_nm"], nlohmann::json({70.0, 70.0, 200.0}));
+        EXPECT_EQ(p.truth["tube_radius_nm"], 100.0);
+        EXPECT_EQ(p.truth["psf_sigma_nm"], nlohmann::json({120.0, 120.0, 420.0}));
+        EXPECT_EQ(p.imageSampleType, "uint16");
+        EXPECT_NEAR(voxelSizeNm(*p.image).z(), 200.0, 1e-9);
+        Coord dims;
+        const std::vector<std::int32_t> labels = labelsOf(p, dims);
+        const std::vector<float> sdf = floats(sdfNamed(p, "sdf_ttubule"));
+        std::uint64_t tube = 0;
+        for (std::size_t n = 0; n < labels.size(); ++n) {
+            ASSERT_EQ(sdf[n] < 0.0f, labels[n] == 1) << n;
+            tube += labels[n] == 1;
+        }
+        const double volume = p.truth["classes"][0]["volume_nm3"];
+        EXPECT_LT(relativeError(tube * 70.0 * 70.0 * 200.0, volume), 0.15) << seed; // coarse z voxels
+        const double cylinders = p.truth["total_length_nm"].get<double>() * M_PI * 100.0 * 100.0;
+        EXPECT_LT(relativeError(volume, cylinders), 0.15) << seed;
+        const std::vector<float> image = floats(*p.image), clean = floats(*p.cleanImage);
+        double nearSum = 0, farSum = 0;
+        std::size_t nearCount = 0, farCount = 0;
+        for (int k = 0; k < dims.z(); ++k)
+            for (int j = 0; j < dims.y(); ++j)
+                for (int i = 0; i < dims.x(); ++i) {
+                    const std::size_t n = i + std::size_t(dims.x()) * (j + std::size_t(dims.y()) * k);
+                    ASSERT_EQ(image[n], std::round(image[n])) << n;
+                    ASSERT_GE(image[n], 0.0f);
+                    if (labels[n] == 1) continue; // the background's brightness
+                    if (j < dims.y() / 8) nearSum += clean[n], ++nearCount;
+                    if (j >= dims.y() * 7 / 8) farSum += clean[n], ++farCount;
+                }
+        // The background 0.1 (blurred tube light aside) times 1 - 0.5 y / field.
+        EXPECT_NEAR((farSum / farCount) / (nearSum / nearCount), (1 - 0.5 * 0.9375) / (1 - 0.5 * 0.0625), 0.05) << seed;
+    }
+    // The defaults are the standard phantom's model; bad models are errors naming the option.
+    PhantomOptions bad;
+    bad.lm.illuminationGradient = 1.0;
+    EXPECT_THROW(makeLmPhantom(bad), Error);
+    bad = PhantomOptions();
+    bad.lm.voxelSizeNm = Vec3d(59, 59, 0);
+    EXPECT_THROW(makeLmPhantom(bad), Error);
+}
+
 } // namespace

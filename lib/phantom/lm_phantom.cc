@@ -21,21 +21,21 @@ namespace {
 using namespace phantom_detail;
 using openvdb::Vec3d;
 
-constexpr double kVoxelNm = 59.0;
-constexpr double kTubeRadiusNm = 125.0;
+// The voxel size, tube radius and PSF are PhantomOptions::LmImageModel's (59 nm, 125 nm,
+// sigma 120 nm in x and y and 350 nm in z by default).
 constexpr double kZDiskSpacingNm = 1800.0, kFirstZDiskNm = 900.0, kZDiskJitterNm = 50.0;
 constexpr double kNodeSpacingNm = 1100.0;       // target spacing of the in-plane grid
 constexpr double kNodeJitterYzNm = 150.0, kNodeJitterXNm = 40.0;
 constexpr double kNodeMarginNm = 400.0;         // jittered nodes stay this far from the box faces
 constexpr double kTransverseKeep = 0.8, kAxialKeep = 0.15;
 constexpr double kInside = 1.0, kOutside = 0.1;
-constexpr double kPsfSigmaXyNm = 120.0, kPsfSigmaZNm = 350.0;
 constexpr double kSnr = 6.0, kShotNoiseGain = 0.001;
 constexpr int kSubsamples = 6;                  // per axis, for the partial volumes
 constexpr int kBinVoxels = 8;                   // bins for the exact min over segments
 
 // Random streams of the lm phantom.
 constexpr std::uint64_t kPlaneStream = 0x1a01, kNodeStream = 0x1a02, kEdgeStream = 0x1a03, kNoiseStream = 0x1a04;
+constexpr std::uint64_t kPoissonStream = 0x1a05, kReadNoiseStream = 0x1a06;
 
 struct Network {
     std::vector<Vec3d> nodes;
@@ -157,6 +157,61 @@ nlohmann::json describeBranches(const Network& net, const std::vector<int>& degr
     return branches;
 }
 
+/// \p model, checked: every length positive and finite, shares in [0, 1).
+const PhantomOptions::LmImageModel& checkedImageModel(const PhantomOptions::LmImageModel& m)
+{
+    auto positive = [](double v) { return v > 0.0 && std::isfinite(v); };
+    if (!positive(m.voxelSizeNm.x()) || !positive(m.voxelSizeNm.y()) || !positive(m.voxelSizeNm.z()) || m.voxelSizeNm.x() > 1000 ||
+        m.voxelSizeNm.y() > 1000 || m.voxelSizeNm.z() > 1000)
+        throw Error("--voxel-size", "the lm phantom's voxels must be in (0, 1000] nm along each axis");
+    if (!positive(m.psfSigmaXyNm) || !positive(m.psfSigmaZNm)) throw Error("--psf-sigma", "must be positive lengths in nm");
+    if (!positive(m.tubeRadiusNm) || m.tubeRadiusNm > 500) throw Error("--tube-radius", "must be in (0, 500] nm");
+    if (!(m.illuminationGradient >= 0.0 && m.illuminationGradient < 1.0))
+        throw Error("--illumination-gradient", "must be in [0, 1): the share the brightness falls across the field");
+    if (!(m.depthAttenuationNm >= 0.0) || !std::isfinite(m.depthAttenuationNm))
+        throw Error("--depth-attenuation", "must be a length in nm (0: none)");
+    if (!(m.photons >= 0.0 && m.photons <= 60000.0)) throw Error("--photons", "must be in [0, 60000] (0: Gaussian noise)");
+    if (!(m.readNoiseCounts >= 0.0) || !std::isfinite(m.readNoiseCounts)) throw Error("--read-noise", "must be >= 0 counts");
+    return m;
+}
+
+/// Uneven illumination on the blurred image: a linear fall across y and an exponential one
+/// with depth (nothing when both are off, so the standard phantom is unchanged).
+void applyIllumination(std::vector<float>& image, const DenseDims& dims, const Vec3d& hv, const PhantomOptions::LmImageModel& m)
+{
+    if (m.illuminationGradient == 0.0 && m.depthAttenuationNm == 0.0) return;
+    const double fieldY = dims.ny * hv.y();
+    forEachSlice(dims.nz, [&](int k) {
+        const double depth = m.depthAttenuationNm > 0.0 ? std::exp(-k * hv.z() / m.depthAttenuationNm) : 1.0;
+        for (int j = 0; j < dims.ny; ++j) {
+            const float factor = float(depth * (1.0 - m.illuminationGradient * (j + 0.5) * hv.y() / fieldY));
+            for (std::size_t n = dims.index(0, j, k), end = n + std::size_t(dims.nx); n < end; ++n) image[n] *= factor;
+        }
+    });
+}
+
+/// One voxel's detector counts: Poisson with mean photons x intensity (Knuth's product of
+/// uniforms below a mean of 30, round(mean + sqrt(mean) z) above), plus read noise, rounded
+/// and clamped to uint16. Counter-based draws: the same for any thread count.
+float detectorCounts(const PhantomOptions::LmImageModel& m, float intensity, std::uint64_t seed, std::size_t n)
+{
+    const double mean = m.photons * std::max(0.0f, intensity);
+    double count = 0.0;
+    if (mean < 30.0) {
+        const double limit = std::exp(-mean);
+        double product = 1.0;
+        for (std::uint64_t k = 0; k < 200; ++k) {
+            product *= uniformAt(seed, kPoissonStream, 256 * std::uint64_t(n) + k, 0.0, 1.0);
+            if (product <= limit) break;
+            count += 1.0;
+        }
+    } else {
+        count = std::round(mean + std::sqrt(mean) * standardNormalAt(seed, kPoissonStream, 256 * std::uint64_t(n)));
+    }
+    if (m.readNoiseCounts > 0.0) count += m.readNoiseCounts * standardNormalAt(seed, kReadNoiseStream, n);
+    return float(std::clamp(std::round(count), 0.0, 65535.0));
+}
+
 } // namespace
 
 /// Builds the lm phantom. The signed distance is exact (min over segments of the
@@ -175,8 +230,11 @@ Phantom makeLmPhantom(const PhantomOptions& options)
         throw Error("--dims", "expected X,Y,Z voxels, each in [8, 20000]");
     const DenseDims dims = options.dims.empty() ? DenseDims{int(std::lround(153 * options.scale)), 102, 51}
                                                 : DenseDims{options.dims[0], options.dims[1], options.dims[2]};
-    const double h = kVoxelNm;
-    const Vec3d boxMin(-0.5 * h), boxMax = Vec3d(dims.nx, dims.ny, dims.nz) * h - Vec3d(0.5 * h);
+    const PhantomOptions::LmImageModel& model = checkedImageModel(options.lm);
+    const Vec3d hv = model.voxelSizeNm;           // voxel size per axis (nm)
+    const double h = std::max({hv.x(), hv.y(), hv.z()}); // the coarsest axis: bounds and the level set's band
+    const double tubeRadius = model.tubeRadiusNm;
+    const Vec3d boxMin = -0.5 * hv, boxMax = Vec3d(dims.nx * hv.x(), dims.ny * hv.y(), dims.nz * hv.z()) - 0.5 * hv;
     if (boxMax.x() - boxMin.x() < kFirstZDiskNm + kZDiskJitterNm + kNodeJitterXNm + kNodeMarginNm)
         throw Error("--scale", "too small: the lm phantom needs at least one Z-disk (scale >= 0.16)");
     const std::uint64_t seed = options.seed;
@@ -200,7 +258,7 @@ Phantom makeLmPhantom(const PhantomOptions& options)
             const openvdb::Coord hi(std::min(lo.x() + kBinVoxels, dims.nx) - 1, std::min(lo.y() + kBinVoxels, dims.ny) - 1,
                                     std::min(lo.z() + kBinVoxels, dims.nz) - 1);
             // The bin's extent includes whole voxels, so it also holds every sub-sample.
-            const Vec3d extentLo = lo.asVec3d() * h - Vec3d(0.5 * h), extentHi = hi.asVec3d() * h + Vec3d(0.5 * h);
+            const Vec3d extentLo = lo.asVec3d() * hv - 0.5 * hv, extentHi = hi.asVec3d() * hv + 0.5 * hv;
             const Vec3d centre = 0.5 * (extentLo + extentHi);
             const double halfDiagonal = 0.5 * (extentHi - extentLo).length();
             std::vector<double> centreDistance(net.segments.size());
@@ -216,13 +274,13 @@ Phantom makeLmPhantom(const PhantomOptions& options)
                 double d = std::numeric_limits<double>::max();
                 for (int s : candidates)
                     d = std::min(d, segmentDistance(p, net.nodes[net.segments[s][0]], net.nodes[net.segments[s][1]]));
-                return d - kTubeRadiusNm;
+                return d - tubeRadius;
             };
             for (int k = lo.z(); k <= hi.z(); ++k)
                 for (int j = lo.y(); j <= hi.y(); ++j)
                     for (int i = lo.x(); i <= hi.x(); ++i) {
                         const std::size_t n = dims.index(i, j, k);
-                        const Vec3d p(i * h, j * h, k * h);
+                        const Vec3d p(i * hv.x(), j * hv.y(), k * hv.z());
                         const double d = distance(p);
                         sdf[n] = float(d);
                         if (std::abs(d) > voxelDiagonal) {
@@ -234,7 +292,7 @@ Phantom makeLmPhantom(const PhantomOptions& options)
                             for (int b = 0; b < kSubsamples; ++b)
                                 for (int a = 0; a < kSubsamples; ++a) {
                                     const Vec3d offset = (Vec3d(a, b, c) + Vec3d(0.5)) / kSubsamples - Vec3d(0.5);
-                                    if (distance(p + offset * h) < 0.0) ++inside;
+                                    if (distance(p + offset * hv) < 0.0) ++inside;
                                 }
                         insideSamples[n] = std::uint8_t(inside);
                     }
@@ -250,11 +308,12 @@ Phantom makeLmPhantom(const PhantomOptions& options)
         samplesInside += insideSamples[n];
         clean[n] = float(kOutside + (kInside - kOutside) * insideSamples[n] / double(kAllSamples));
     }
-    const double voxelVolume = h * h * h;
+    const double voxelVolume = hv.x() * hv.y() * hv.z();
     const double tubeVolume = double(samplesInside) / kAllSamples * voxelVolume;
 
-    gaussianBlur(clean, dims.dim(), Vec3d(kPsfSigmaXyNm / h, kPsfSigmaXyNm / h, kPsfSigmaZNm / h),
+    gaussianBlur(clean, dims.dim(), Vec3d(model.psfSigmaXyNm / hv.x(), model.psfSigmaXyNm / hv.y(), model.psfSigmaZNm / hv.z()),
                  kBlurRadiusSigmas);
+    applyIllumination(clean, dims, hv, model);
     // SNR of the blurred tubes (the z blur flattens 250 nm tubes to about a third of the
     // clean contrast), so the stated SNR is what a user sees in the stack.
     double blurredInside = 0.0;
@@ -263,16 +322,24 @@ Phantom makeLmPhantom(const PhantomOptions& options)
     blurredInside = labelVoxels ? blurredInside / double(labelVoxels) : kInside;
     const double noiseSigma = (blurredInside - kOutside) / kSnr;
     std::vector<float> noisy(count);
-    forEachSlice(dims.nz, [&](int k) {
-        for (std::size_t n = dims.index(0, 0, k), end = n + std::size_t(dims.nx) * dims.ny; n < end; ++n) {
-            const double sigma = std::sqrt(noiseSigma * noiseSigma + kShotNoiseGain * std::max(0.0f, clean[n]));
-            noisy[n] = clean[n] + float(sigma * standardNormalAt(seed, kNoiseStream, n));
-        }
-    });
+    if (model.photons > 0.0) {
+        forEachSlice(dims.nz, [&](int k) {
+            for (std::size_t n = dims.index(0, 0, k), end = n + std::size_t(dims.nx) * dims.ny; n < end; ++n)
+                noisy[n] = detectorCounts(model, clean[n], seed, n);
+        });
+    } else {
+        forEachSlice(dims.nz, [&](int k) {
+            for (std::size_t n = dims.index(0, 0, k), end = n + std::size_t(dims.nx) * dims.ny; n < end; ++n) {
+                const double sigma = std::sqrt(noiseSigma * noiseSigma + kShotNoiseGain * std::max(0.0f, clean[n]));
+                noisy[n] = clean[n] + float(sigma * standardNormalAt(seed, kNoiseStream, n));
+            }
+        });
+    }
 
     Phantom phantom;
     phantom.kind = "lm";
-    const Vec3d voxelSize(h);
+    const Vec3d voxelSize = hv;
+    if (model.photons > 0.0) phantom.imageSampleType = "uint16";
     phantom.image = gridFromDense<openvdb::FloatGrid>(noisy, dims, voxelSize, 0.0f, "image", "lm");
     phantom.cleanImage = gridFromDense<openvdb::FloatGrid>(clean, dims, voxelSize, 0.0f, "image_clean", "lm");
     phantom.labels = gridFromDense<openvdb::Int32Grid>(labels, dims, voxelSize, 0, "labels", "lm");
@@ -307,18 +374,27 @@ Phantom makeLmPhantom(const PhantomOptions& options)
 
     phantom.truth = {
         {"kind", "lm"},
-        {"voxel_size_nm", {h, h, h}},
+        {"voxel_size_nm", {hv.x(), hv.y(), hv.z()}},
         {"dims", {dims.nx, dims.ny, dims.nz}},
         {"origin_nm", {0.0, 0.0, 0.0}},
         {"coordinates", "index (i,j,k) is the voxel centred at (i,j,k) * voxel_size_nm; x is the cell's long axis; "
                         "scale extends the field of view along x"},
-        {"field_of_view_nm", {dims.nx * h, dims.ny * h, dims.nz * h}},
+        {"field_of_view_nm", {dims.nx * hv.x(), dims.ny * hv.y(), dims.nz * hv.z()}},
         {"seed", seed},
         {"scale", options.scale},
-        {"snr", kSnr},
-        {"noise_sigma", noiseSigma},
-        {"noise", "Gaussian, variance noise_sigma^2 + 0.001 * clean intensity; noise_sigma = (mean blurred intensity over the tube labels - background) / snr"},
-        {"psf_sigma_nm", {kPsfSigmaXyNm, kPsfSigmaXyNm, kPsfSigmaZNm}},
+        {"snr", model.photons > 0.0 ? nlohmann::json() : nlohmann::json(kSnr)},
+        {"noise_sigma", model.photons > 0.0 ? nlohmann::json() : nlohmann::json(noiseSigma)},
+        {"noise", model.photons > 0.0
+                      ? "detector counts: Poisson with photons x (illuminated clean intensity) expected, plus Gaussian read noise "
+                        "(read_noise_counts), rounded and clamped to [0, 65535]; uint16. Poisson means above 30 drawn as "
+                        "round(mean + sqrt(mean) z)"
+                      : "Gaussian, variance noise_sigma^2 + 0.001 * clean intensity; noise_sigma = (mean blurred intensity over the tube labels - background) / snr"},
+        {"photons", model.photons},
+        {"read_noise_counts", model.readNoiseCounts},
+        {"illumination", {{"gradient_across_y", model.illuminationGradient}, {"depth_attenuation_nm", model.depthAttenuationNm},
+                          {"model", "brightness x (1 - gradient x y / field of view in y) x exp(-z / depth_attenuation_nm), "
+                                    "on the blurred image (clean and noisy) before the noise"}}},
+        {"psf_sigma_nm", {model.psfSigmaXyNm, model.psfSigmaXyNm, model.psfSigmaZNm}},
         {"intensities", {{"background", kOutside}, {"ttubule", kInside}}},
         {"clean_image", "blurred, noise-free (partial-volume intensities before the blur)"},
         {"classes", {{{"name", "ttubule"}, {"label", 1}, {"volume_nm3", tubeVolume}}}},
@@ -330,7 +406,7 @@ Phantom makeLmPhantom(const PhantomOptions& options)
                                           "the others inactive at +-3 voxels (the background, nm), negative inside"},
                               {"half_width_voxels", kLevelSetHalfWidthVoxels},
                               {"sdf_ttubule", "exact: min over segments of the point-segment distance, minus tube_radius_nm"}}},
-        {"tube_radius_nm", kTubeRadiusNm},
+        {"tube_radius_nm", tubeRadius},
         {"z_disk_spacing_nm", kZDiskSpacingNm},
         {"z_disks_x_nm", net.zDisksNm},
         {"network", {{"node_grid_spacing_nm", kNodeSpacingNm}, {"node_jitter_nm", {kNodeJitterXNm, kNodeJitterYzNm, kNodeJitterYzNm}},

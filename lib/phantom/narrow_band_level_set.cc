@@ -10,6 +10,7 @@
 #include <openvdb/tools/Prune.h>
 #include <openvdb/tree/LeafManager.h>
 
+#include <algorithm>
 #include <cmath>
 
 namespace myomesh {
@@ -20,7 +21,9 @@ openvdb::FloatGrid::Ptr narrowBandLevelSet(const openvdb::FloatGrid& field)
     using TreeT = openvdb::FloatTree;
     const std::string name = field.getName();
     const openvdb::CoordBBox box = volumeIndexBox(field);
-    const double voxel = voxelSizeNm(field).x(), halfWidth = double(field.background()) / voxel;
+    // Anisotropic voxels (an lm stack's z steps): the half-width counts the coarsest axis's.
+    const openvdb::Vec3d size = voxelSizeNm(field);
+    const double voxel = std::max({size.x(), size.y(), size.z()}), halfWidth = double(field.background()) / voxel;
     if (!(std::lround(halfWidth) >= 1) || std::abs(halfWidth - double(std::lround(halfWidth))) > 1e-4)
         throw Error(name, "background " + std::to_string(field.background()) +
                               " nm is not a whole number of voxels: not a level set's half-width");

@@ -21,7 +21,9 @@ constexpr int kLevelSetHalfWidthVoxels = 3;
 /// distance is exact.
 ///
 /// \param field signed distance (nm, negative inside) whose background is the half-width
-///              in nm, a whole number (>= 1) of voxels
+///              in nm, a whole number (>= 1) of voxels (of the coarsest axis's: an
+///              anisotropic grid is no OpenVDB level set in the strict sense, but its band
+///              is as wide in nm along every axis)
 /// \throws Error naming the grid if the background is not a positive whole number of voxels
 ///         or the index box is empty
 openvdb::FloatGrid::Ptr narrowBandLevelSet(const openvdb::FloatGrid& field);

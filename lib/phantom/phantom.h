@@ -25,6 +25,24 @@ struct PhantomOptions {
     /// lm only: the stack's size in voxels (x, y, z); empty: 153 x scale, 102, 51. The paper's
     /// stack (21.1 x 10.7 x 5.0 um at 59 nm) is 358 x 181 x 85.
     std::vector<int> dims;
+
+    /// lm only: the image model, what real stacks vary in (the defaults are the standard
+    /// phantom, bit for bit).
+    struct LmImageModel {
+        openvdb::Vec3d voxelSizeNm{59.0, 59.0, 59.0}; ///< anisotropic allowed (z steps of 150-300 nm)
+        double psfSigmaXyNm = 120.0, psfSigmaZNm = 350.0; ///< the Gaussian PSF
+        double tubeRadiusNm = 125.0;
+        /// Uneven illumination: the brightness falls linearly by this share across the field
+        /// along y (0: even), and with depth as exp(-z / depthAttenuationNm) (0: none).
+        double illuminationGradient = 0.0;
+        double depthAttenuationNm = 0.0;
+        /// Detector counts: > 0 makes the image Poisson counts with this many expected photons
+        /// at intensity 1, plus Gaussian read noise of readNoiseCounts, rounded and clamped to
+        /// uint16 (the file is uint16); 0: Gaussian noise at the phantom's SNR, float32.
+        double photons = 0.0;
+        double readNoiseCounts = 0.0;
+    };
+    LmImageModel lm = {};
 };
 
 struct Phantom {
@@ -40,6 +58,8 @@ struct Phantom {
     /// (3 voxels) in nm. Grid names `sdf_<class>`.
     std::vector<openvdb::FloatGrid::Ptr> signedDistances;
     nlohmann::json truth;                        ///< the contents of truth.json
+    /// The sample type image.* is written with (detector counts: uint16); empty: float32.
+    std::string imageSampleType;
 };
 
 Phantom makeEmPhantom(const PhantomOptions& options);
