@@ -10,7 +10,7 @@ build=${MYOMESH_BUILD_DIR:-build}
 
 packages=(g++ cmake make pkg-config libgtest-dev
   libopenvdb-dev libopenvdb-tools libboost-iostreams-dev libtbb-dev libopenmesh-dev libtet1.5-dev
-  libcli11-dev nlohmann-json3-dev libtiff-dev libpng-dev python3-meshio python3-mrcfile)
+  libcli11-dev nlohmann-json3-dev libtiff-dev libpng-dev python3-meshio python3-mrcfile python3-tifffile python3-openvdb)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
