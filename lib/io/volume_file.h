@@ -55,11 +55,20 @@ VolumeFormat volumeFormatOf(const std::string& path);
 /// True if the extension is one of the volume extensions.
 bool isVolumePath(const std::string& path);
 
-/// Reads a volume, whatever its format. Throws Error naming the file on bad input.
+/// Reads a volume, whatever its format (by extension), its transform in nm.
+/// \param path the file
+/// \param options value type, voxel size override, raw layout, grid name, inactive range
+/// \throws Error(path, ...) on unreadable or malformed files, unsupported layouts and
+///         implausible voxel sizes or origins; what the reader has to guess is a warning
+///         (raiseWarning)
 VolumePtr readVolume(const std::string& path, const ReadOptions& options = {});
 
-/// Writes a volume atomically (temporary file, then rename). Throws Error on failure;
-/// an existing file at \p path is left as it was.
+/// Writes a volume atomically (temporary file, then rename); an existing file at \p path is
+/// left as it was when the write fails.
+/// \param grid the volume (its transform in nm)
+/// \param path the file; its extension chooses the format
+/// \param options provenance, sample type, grid class and name, the VDB's length unit
+/// \throws Error(path, ...) for an unknown extension, a grid the format cannot hold, a failed write
 void writeVolume(const openvdb::GridBase& grid, const std::string& path, const WriteOptions& options = {});
 
 /// Converts a grid to the requested value type (float <-> int32 <-> bool; bool is value != 0,

@@ -43,8 +43,12 @@ struct SurfaceReport {
     std::size_t degenerateTriangles = 0;
 };
 
-/// Throws Error(subject) when the grid is empty, the isovalue is unknown or not finite, or
-/// no surface results (the isovalue is above or below every value).
+/// The closed, outward-oriented isosurface of \p density (see above).
+/// \param density the density (values above the isovalue are inside)
+/// \param options isovalue, adaptivity, clean-up, target volume
+/// \param report (optional) what was chosen and removed
+/// \throws Error(options.subject, ...) when the grid is empty, the isovalue is unknown or not
+///         finite, or no surface results (the isovalue is above or below every value)
 TriangleMesh extractSurface(const openvdb::FloatGrid& density, const SurfaceOptions& options = {},
                             SurfaceReport* report = nullptr);
 

@@ -77,7 +77,8 @@ struct ImproveOptions {
     /// vertex of each mesh.
     bool measureDeparture = true;
 
-    /// Slabs (for surfaces too large for one half-edge mesh, about 250 bytes a triangle): 1
+    /// Slabs (for surfaces too large for one half-edge mesh; its memory per triangle is in
+    /// docs/benchmarks.md): 1
     /// improves the whole surface at once; N > 1 cuts it across its longest axis into N
     /// slabs of about equal vertex counts, improves each with the vertices near its cuts
     /// frozen, then a window around each cut with everything beyond it frozen, so that the
@@ -135,13 +136,17 @@ struct ImproveReport {
 /// Improves the angles of the closed, oriented, manifold surface \p mesh in place (markers
 /// are kept with their triangles; unreferenced vertices are dropped). Stops when every angle
 /// lies within the targets (after \c minIterations) or after \c maxIterations.
-/// Throws Error(options.subject, ...) for an empty mesh, invalid indices or coordinates,
-/// boundary edges (holes), non-manifold or inconsistently oriented edges and non-manifold
-/// vertices, with their counts: such meshes need a repair first.
+/// \param mesh the surface, improved in place
+/// \param options targets, iterations, coarsening, refinement, slabs, checks
+/// \throws Error(options.subject, ...) for an empty mesh, invalid indices or coordinates,
+///         boundary edges (holes), non-manifold or inconsistently oriented edges and
+///         non-manifold vertices, with their counts: such meshes need a repair first
+///         (improve --reorient, orientMesh, fixes orientation)
 ImproveReport improveMesh(TriangleMesh& mesh, const ImproveOptions& options = {});
 
-/// The slab count of ImproveOptions::slabs = 0: one up to 8 M triangles (a peak of about
-/// 3.4 GB), else one slab per 4 M triangles.
+/// The slab count of ImproveOptions::slabs = 0: one up to 8 M triangles, else one slab per
+/// 4 M triangles (the peaks these give are in docs/benchmarks.md).
+/// \param triangles the surface's triangle count
 int automaticImproveSlabCount(std::size_t triangles);
 
 /// The slab count that \p options.slabs asks for on \p triangles (above 1: improveMesh works

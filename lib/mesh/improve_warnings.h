@@ -21,6 +21,10 @@ constexpr double kImproveAreaTolerance = 0.01;
 /// - changed the genus or the number of components.
 /// \p report (optional) adds the iterations, collapses, removed vertices and departure.
 /// Computes nothing from the meshes: the figures are those of the arguments.
+/// \param before the input's quality
+/// \param after the result's quality
+/// \param options the improvement's options (targets, subject)
+/// \param report (optional) the improvement's report (collapses, departure, wrinkles)
 Warnings improveWarnings(const MeshQuality& before, const MeshQuality& after, const ImproveOptions& options,
                          const ImproveReport* report = nullptr);
 

@@ -49,9 +49,14 @@ bool isMeshPath(const std::string& path);
 /// and unit. Throws Error(path, problem) on unreadable or malformed files (bad counts,
 /// indices out of range, non-finite coordinates, an unknown recorded unit); non-triangle
 /// faces are split into fans.
+/// \param path the file; its extension chooses the format
+/// \param info (optional) the recorded name and unit
 TriangleMesh readMesh(const std::string& path, MeshFileInfo* info = nullptr);
 
 /// Writes \p mesh atomically.
+/// \param path the file; its extension chooses the format
+/// \param mesh the surface (nm), with markers when it has them
+/// \param options name, unit, PLY precision, provenance
 /// \throws Error(path, problem) for an unknown extension or unit, a bad MDL name, a failed write.
 void writeMesh(const std::string& path, const TriangleMesh& mesh, const MeshWriteOptions& options = {});
 

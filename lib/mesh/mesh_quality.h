@@ -42,10 +42,12 @@ struct MeshQualityOptions {
     bool selfIntersections = true; ///< the test costs about as much as the rest together
 };
 
-/// Computes every field of MeshQuality for \p mesh (indices must be in range; throws
-/// Error("mesh", ...) otherwise). Self-intersections are counted only when
-/// \p options.selfIntersections is set (0 otherwise); the count does not depend on the
+/// Computes every field of MeshQuality for \p mesh. Self-intersections are counted only
+/// when \p options.selfIntersections is set (0 otherwise); the count does not depend on the
 /// number of threads.
+/// \param mesh any triangle mesh (open, non-manifold and inconsistent ones are measured too)
+/// \param options what to count
+/// \throws Error("mesh", ...) for indices out of range
 MeshQuality computeMeshQuality(const TriangleMesh& mesh, const MeshQualityOptions& options = {});
 
 /// Why \p quality's volume means nothing, or "" when it is the enclosed volume: it needs
@@ -62,6 +64,8 @@ nlohmann::json qualityJson(const MeshQuality& quality);
 /// warning each about \p subject (the file): inconsistently oriented edges (the volume is
 /// then not meaningful), boundary edges (an open surface), non-manifold edges, and a
 /// closed consistent surface whose normals point inward (negative volume).
+/// \param quality the report of computeMeshQuality
+/// \param subject the file the warnings name
 Warnings meshQualityWarnings(const MeshQuality& quality, const std::string& subject);
 
 /// Pairs (i, j), i < j, sorted, of triangles that intersect other than in a shared vertex

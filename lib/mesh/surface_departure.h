@@ -22,8 +22,11 @@ struct SurfaceDeparture {
 /// The distance from every vertex of \p from (its triangles are not used: a point set will
 /// do) to the nearest point of any triangle of \p to, exact point-triangle distances found
 /// with a TriangleBvh of \p to; parallel over the vertices, the same result for any number
-/// of threads. Throws Error("mesh", ...) when \p to has no triangles (and \p from has
-/// vertices), indices out of range, or non-finite coordinates.
+/// of threads.
+/// \param from the points measured (a mesh's vertices)
+/// \param to the surface measured against
+/// \throws Error("mesh", ...) when \p to has no triangles (and \p from has vertices),
+///         indices out of range, or non-finite coordinates
 SurfaceDeparture surfaceDeparture(const TriangleMesh& from, const TriangleMesh& to);
 
 /// The same against the tree of a surface built already (beside other work, or once for
@@ -47,8 +50,11 @@ struct WrinkleArea {
 };
 /// WrinkleArea of \p from against the surface in the tree \p to; parallel over the triangles
 /// with a fixed-order sum, the same result for any number of threads. Degenerate triangles
-/// (no normal) count with their zero area. Throws Error("mesh", ...) when \p to has no
-/// triangles or \p from has indices out of range or non-finite coordinates.
+/// (no normal) count with their zero area.
+/// \param from the surface whose wrinkles are measured (the input)
+/// \param to the tree of the surface it is flattened onto (the result)
+/// \throws Error("mesh", ...) when \p to has no triangles or \p from has indices out of
+///         range or non-finite coordinates
 WrinkleArea wrinkleArea(const TriangleMesh& from, const TriangleBvh& to);
 
 } // namespace myomesh

@@ -21,9 +21,12 @@ namespace myomesh {
 /// makeTransformNm), whose centres are inside the closed mesh \p mesh (nonzero winding
 /// number, so either orientation works). The grid is named "mask", records units "nm" and
 /// holds voxels only (no active tiles).
-/// Throws Error(subject, ...) for an empty mesh, a voxel size that is not > 0, invalid
-/// indices or non-finite coordinates, and open meshes (edges not matched by an edge in the
-/// opposite direction: holes, or inconsistent windings), with their count.
+/// \param mesh a closed mesh (nm)
+/// \param voxelSizeNm the mask's voxel size
+/// \param subject the file named in errors
+/// \throws Error(subject, ...) for an empty mesh, a voxel size that is not > 0, invalid
+///         indices or non-finite coordinates, and open meshes (edges not matched by an edge in
+///         the opposite direction: holes, or inconsistent windings), with their count
 openvdb::BoolGrid::Ptr voxelizeMesh(const TriangleMesh& mesh, double voxelSizeNm, const std::string& subject = "mesh");
 
 } // namespace myomesh

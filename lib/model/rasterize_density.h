@@ -40,7 +40,12 @@ double blobCutoffRadii(const IsovalueParams& params, double tolerance);
 
 /// The density grid of \p molecule. Grid metadata: blobbyness, cutoff_radii, and (when the
 /// molecule records its packing) isovalue, isovalue_closed_form, shape, offset_nm,
-/// spacing_nm, radius_nm. Throws Error(subject) on an empty molecule or bad options.
+/// spacing_nm, radius_nm.
+/// \param molecule the spheres (nm)
+/// \param options voxel size, blobbyness, tolerance
+/// \param report (optional) the cutoff, the isovalues, the voxels touched
+/// \param subject the file named in errors
+/// \throws Error(subject, ...) on an empty molecule or bad options
 openvdb::FloatGrid::Ptr rasterizeDensity(const PseudoMolecule& molecule, const DensityOptions& options,
                                          DensityReport* report = nullptr, const std::string& subject = "spheres");
 

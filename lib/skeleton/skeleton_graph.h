@@ -90,7 +90,9 @@ struct SkeletonGraphOptions {
     double mergeJunctionsWithinNm = 0.0;
 };
 
-/// The graph of the active voxels of a curve skeleton.
+/// The graph of the active voxels of a curve skeleton (see above).
+/// \param skeleton a curve skeleton (skeletonize), its transform in nm
+/// \param options the long axis, the mask (radii, tip extension), smoothing, junction merging
 SkeletonGraph buildSkeletonGraph(const openvdb::BoolGrid& skeleton, const SkeletonGraphOptions& options = {});
 
 /// Unit principal axis (largest variance) of the active voxel centres in nm; its largest

@@ -41,7 +41,11 @@ struct ThinningReport {
 };
 
 /// The skeleton of the active voxels of \p mask: a BoolGrid (active voxels, value true)
-/// with the mask's transform and metadata, named "skeleton".
+/// with the mask's transform and metadata, named "skeleton". The result does not depend on
+/// the thread count.
+/// \param mask the object (its active voxels)
+/// \param options curve or surface thinning, spur pruning
+/// \param report (optional) voxel counts, passes, pruned spurs
 openvdb::BoolGrid::Ptr skeletonize(const openvdb::BoolGrid& mask, const ThinningOptions& options = {},
                                    ThinningReport* report = nullptr);
 

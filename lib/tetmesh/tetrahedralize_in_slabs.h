@@ -32,8 +32,9 @@ struct SlabReport {
 };
 
 /// The slab count of SlabOptions::slabs = 0: 1 (one TetGen run) up to 1 M surface
-/// triangles (about 4 M tetrahedra and 3 GB in TetGen with -Y), else one slab per 500 k of
-/// them; 1 when tetrahedralizeInSlabs does not take \p options (see there).
+/// triangles, else one slab per 500 k of them (TetGen's memory for these is in
+/// docs/benchmarks.md); 1 when tetrahedralizeInSlabs does not take \p options (see there).
+/// \param options the surfaces' options (their triangle count and switches)
 int automaticSlabCount(const TetrahedralizeOptions& options);
 
 /// tetrahedralizeSurfaces in \p slabs.slabs slabs. Needs options.preserveSurface (-Y, which
