@@ -117,6 +117,7 @@ target_link_libraries(myomesh_figures PUBLIC myomesh_mesh myomesh_core PRIVATE P
 add_library(myomesh_pipeline STATIC
   pipeline/pipeline_config.cc
   pipeline/run_pipeline.cc
+  pipeline/stage_process.cc
   pipeline/write_report.cc
   pipeline/report_figures.cc)
 target_link_libraries(myomesh_pipeline PUBLIC myomesh_figures myomesh_skeleton myomesh_io myomesh_mesh myomesh_core)

@@ -16,6 +16,8 @@ foreach(src ${test_sources})
     set(libs myomesh_surface myomesh_mesh myomesh_model)
   elseif(name MATCHES "^test_tetmesh")
     set(libs myomesh_tetmesh myomesh_mesh)
+  elseif(name MATCHES "^test_pipeline")
+    set(libs myomesh_pipeline)
   else()
     set(libs myomesh_tetmesh myomesh_improve myomesh_surface myomesh_mesh myomesh_model myomesh_skeleton
         myomesh_segment myomesh_preprocess myomesh_phantom myomesh_io)

@@ -1,16 +1,13 @@
 // myomesh run: the whole method as one command, from a configuration file or one of the
-// paper's two recipes (docs/pipeline.md). Each stage runs in a child process, so a crash in
-// one stage is a clear error and its time and peak memory are its own. The child is a fork
-// that runs the stage's subcommand directly (the libraries are loaded already, which saves
-// about 0.1 s a stage); once this process has started threads of its own (TBB workers would
-// not survive a fork) it execs a fresh myomesh instead. That is the case for the last stage,
-// beside which a thread draws the report's figures.
+// paper's two recipes (docs/pipeline.md). Each stage runs in a child process
+// (lib/pipeline/stage_process.h): a fork that runs the stage's subcommand through
+// runMyomesh, or, once this process has started threads of its own, a fresh myomesh. That is
+// the case for the last stage, beside which a thread draws the report's figures.
 //
-// Interruptions: the stage dies with `run` (PR_SET_PDEATHSIG, so even a SIGKILL of `run`
-// leaves no orphan writing into the folder); SIGINT, SIGTERM and SIGHUP that `run` receives
-// while a stage runs are passed on to the stage, whose handler removes its temporary files,
-// then `run` records the interrupted stage in the manifest and exits with 128 + the signal.
-// The same command afterwards resumes from the first stage that is not up to date.
+// Interruptions: SIGINT, SIGTERM and SIGHUP that `run` receives while a stage runs are passed
+// on to the stage, whose handler removes its temporary files, then `run` records the
+// interrupted stage in the manifest and exits with 128 + the signal. The same command
+// afterwards resumes from the first stage that is not up to date.
 #include "commands.h"
 
 #include "core/atomic_output.h"
@@ -18,22 +15,12 @@
 #include "core/progress.h"
 #include "pipeline/pipeline_config.h"
 #include "pipeline/run_pipeline.h"
+#include "pipeline/stage_process.h"
 #include "pipeline/write_report.h"
 
-#include <chrono>
-#include <cstdio>
-#include <cstring>
-#include <fcntl.h>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <memory>
-#include <signal.h>
-#include <sstream>
-#include <sys/prctl.h>
-#include <sys/resource.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 namespace myomesh::cli {
 
@@ -65,106 +52,11 @@ void checkStageArguments(const StageSpec& stage, const std::vector<std::string>&
     }
 }
 
-std::string lastErrorLine(const std::string& logPath)
-{
-    std::ifstream f(logPath);
-    std::string line, last;
-    while (std::getline(f, line))
-        if (line.rfind("myomesh: error: ", 0) == 0) last = line.substr(16);
-    return last;
-}
-
-/// The number of threads of this process (0 if unknown).
-std::size_t threadCount()
-{
-    std::error_code error;
-    std::size_t threads = 0;
-    for (auto it = std::filesystem::directory_iterator("/proc/self/task", error);
-         !error && it != std::filesystem::directory_iterator(); it.increment(error))
-        ++threads;
-    return error ? 0 : threads;
-}
-
-/// Threads that libraries start when they are loaded (log4cplus, through OpenVDB, starts a
-/// few idle ones); a forked child never uses them.
-std::size_t loadTimeThreads = 0;
-
-StageRun runChild(const std::vector<std::string>& argv, const std::string& logPath, const std::string& stdoutPath)
-{
-    StageRun run;
-    const std::size_t threads = threadCount();
-    const bool inProcess = threads != 0 && threads == loadTimeThreads;
-    std::cout.flush();
-    std::cerr.flush();
-    std::fflush(nullptr);
-    const auto start = std::chrono::steady_clock::now();
-    const pid_t parent = getpid();
-    const pid_t pid = fork();
-    if (pid < 0) throw Error("run", std::string("cannot start a stage: ") + std::strerror(errno));
-    if (pid == 0) {
-        // Dies with `run` (the setting survives the exec); `run` may be gone already.
-        prctl(PR_SET_PDEATHSIG, SIGTERM);
-        if (getppid() != parent) _exit(128 + SIGTERM);
-        const int log = open(logPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        const int out = open(stdoutPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        if (log < 0 || out < 0) _exit(127);
-        dup2(out, 1);
-        dup2(log, 2);
-        std::vector<char*> cargv;
-        for (const std::string& a : argv) cargv.push_back(const_cast<char*>(a.c_str()));
-        cargv.push_back(nullptr);
-        if (inProcess) {
-            const int code = runMyomesh(int(argv.size()), cargv.data());
-            std::cout.flush();
-            std::cerr.flush();
-            std::fflush(nullptr);
-            _exit(code); // not exit(): the parent's atexit handlers and static objects are not ours
-        }
-        execv("/proc/self/exe", cargv.data());
-        _exit(127);
-    }
-    forwardSignalsTo(pid);
-    int status = 0;
-    struct rusage usage {};
-    // Wait for the stage's end without reaping it, so that the pid the handler signals is
-    // still the stage's; then stop forwarding and reap it.
-    siginfo_t info {};
-    while (waitid(P_PID, id_t(pid), &info, WEXITED | WNOWAIT) < 0 && errno == EINTR) {
-    }
-    forwardSignalsTo(0);
-    pid_t waited;
-    while ((waited = wait4(pid, &status, 0, &usage)) < 0 && errno == EINTR) {
-    }
-    const int waitError = errno;
-    run.interruptedBy = interruptingSignal();
-    if (waited < 0) throw Error("run", std::string("lost a stage: ") + std::strerror(waitError));
-    run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    run.peakMemoryMiB = double(usage.ru_maxrss) / 1024.0;
-    const auto secondsOf = [](const timeval& t) { return double(t.tv_sec) + 1e-6 * double(t.tv_usec); };
-    run.cpuSeconds = secondsOf(usage.ru_utime) + secondsOf(usage.ru_stime);
-    if (WIFSIGNALED(status)) {
-        run.exitCode = 128 + WTERMSIG(status);
-        run.errorMessage = std::string("crashed (") + strsignal(WTERMSIG(status)) + ")";
-    } else {
-        run.exitCode = WEXITSTATUS(status);
-        if (run.exitCode != 0) run.errorMessage = lastErrorLine(logPath);
-    }
-    std::ifstream f(stdoutPath);
-    std::stringstream text;
-    text << f.rdbuf();
-    try {
-        if (run.exitCode == 0) run.result = nlohmann::json::parse(text.str());
-    } catch (const nlohmann::json::exception&) {
-        run.result = nullptr;
-    }
-    std::filesystem::remove(stdoutPath);
-    return run;
-}
-
 void runRun(const RunArgs& a, const CommonFlags& flags)
 {
     namespace fs = std::filesystem;
-    loadTimeThreads = threadCount();
+    // Threads that libraries start when they are loaded; a forked child never uses them.
+    const std::size_t loadTimeThreads = processThreadCount();
     PipelineConfig config;
     if (!a.preset.empty()) {
         config = presetPipeline(a.preset, fs::absolute(a.source).lexically_normal().string());
@@ -196,7 +88,13 @@ void runRun(const RunArgs& a, const CommonFlags& flags)
             argv.push_back("--threads");
             argv.push_back(std::to_string(flags.threads));
         }
-        return runChild(argv, logPath, logPath + ".stdout");
+        StageProcessOptions process;
+        process.argv = argv;
+        process.logPath = logPath;
+        process.stdoutPath = logPath + ".stdout";
+        process.childMain = runMyomesh;
+        process.forkableThreads = loadTimeThreads;
+        return runStageProcess(process);
     };
     std::vector<ReportFigure> figures;
     nlohmann::json manifest = runPipeline(config, options, runner, &figures);
