@@ -97,7 +97,8 @@ target_link_libraries(myomesh_surface PUBLIC myomesh_mesh)
 # Feature-preserving quality improvement (GAMer-style smoothing, flips, coarsening, refinement).
 add_library(myomesh_improve STATIC
   mesh/improve_mesh.cc
-  mesh/improve_mesh_in_slabs.cc)
+  mesh/improve_mesh_in_slabs.cc
+  mesh/improve_warnings.cc)
 target_link_libraries(myomesh_improve PUBLIC myomesh_mesh)
 
 # Tetrahedral meshes: TetGen in a child process, tetrahedral mesh files.

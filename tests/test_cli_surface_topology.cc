@@ -104,7 +104,9 @@ TEST(CliSurfaceTopology, PerforatedSheetTunnelsAreKeptOrCounted)
         EXPECT_EQ(j["mask_betti"], nlohmann::json::array({1, 9, 0}));
         const long genus = j["genus"].get<long>();
         std::printf("%.1f nm voxels, seed %u: surface genus %ld of the sheet's 9 tunnels\n", setting.voxel, seed, genus);
-        if (setting.voxel < 5) EXPECT_EQ(genus, 9);
+        if (setting.voxel < 5) {
+            EXPECT_EQ(genus, 9);
+        }
         if (genus == 9) {
             EXPECT_TRUE(j["warnings"].empty()) << j["warnings"].dump();
         } else {
