@@ -194,10 +194,9 @@ json pipelineKeyNumbers(const json& manifest, const std::string& runDir)
                                                                              truth["total_length_nm"].get<double>())}};
         }
         // The network against the truth's tubes (compare-network at its default tolerance).
-        const std::string input = manifest.value("input", std::string());
         if (truth.contains("segments") && !graphFile.empty() && fs::exists(graphFile)) {
-            const std::string truthFile = (fs::path(input).parent_path() / "truth.json").string();
-            t["network"] = networkComparisonJson(compareNetworks(readNetwork(graphFile), readNetwork(truthFile)));
+            const std::string truthFile = (fs::path(manifest.value("input", std::string())).parent_path() / "truth.json").string();
+            t["network"] = networkComparisonJson(compareNetworks(readNetwork(graphFile), networkFromJson(truth, truthFile)));
         }
         k["against_truth"] = t;
     }

@@ -40,13 +40,6 @@ Vec3d pointFromJson(const nlohmann::json& j, const std::string& path, const std:
     return p;
 }
 
-double polylineLength(const std::vector<Vec3d>& points)
-{
-    double length = 0;
-    for (std::size_t i = 1; i < points.size(); ++i) length += (points[i] - points[i - 1]).length();
-    return length;
-}
-
 Network::NodeKind kindOfDegree(int degree)
 {
     return degree == 1 ? Network::NodeKind::Tip : degree >= 3 ? Network::NodeKind::Junction : Network::NodeKind::Other;
@@ -220,6 +213,20 @@ Network networkFromSwc(const std::string& text, const std::string& path, std::op
 
 // ---- comparison ---------------------------------------------------------------------------
 
+/// The cell of side \p cell that holds \p p.
+openvdb::Coord cellOf(const Vec3d& p, double cell)
+{
+    return openvdb::Coord(int(std::floor(p.x() / cell)), int(std::floor(p.y() / cell)), int(std::floor(p.z() / cell)));
+}
+
+/// A hash key of cell \p c: cells within +-2^20 of the origin are distinct (a tolerance of
+/// 1 nm covers a metre).
+std::uint64_t cellKey(const openvdb::Coord& c)
+{
+    auto part = [](int v) { return std::uint64_t(std::uint32_t(v + (1 << 20)) & 0x1fffff); };
+    return part(c.x()) | (part(c.y()) << 21) | (part(c.z()) << 42);
+}
+
 /// Segments of a network in cells of the tolerance's size: the segments within the tolerance
 /// of a point are among those in its cell's 27-neighbourhood.
 class SegmentIndex {
@@ -231,20 +238,20 @@ public:
                 const Vec3d a = b.pointsNm[i - 1], c = b.pointsNm[i];
                 const int id = int(segments_.size());
                 segments_.push_back({a, c});
-                const openvdb::Coord lo = key(minComponent(a, c)), hi = key(maxComponent(a, c));
+                const openvdb::Coord lo = cellOf(minComponent(a, c), cell_), hi = cellOf(maxComponent(a, c), cell_);
                 for (int x = lo.x(); x <= hi.x(); ++x)
                     for (int y = lo.y(); y <= hi.y(); ++y)
-                        for (int z = lo.z(); z <= hi.z(); ++z) cells_[hash(openvdb::Coord(x, y, z))].push_back(id);
+                        for (int z = lo.z(); z <= hi.z(); ++z) cells_[cellKey(openvdb::Coord(x, y, z))].push_back(id);
             }
     }
     /// Whether a segment passes within \p reach (<= the cell size) of \p p.
     bool near(const Vec3d& p, double reach) const
     {
-        const openvdb::Coord c = key(p);
+        const openvdb::Coord c = cellOf(p, cell_);
         for (int dx = -1; dx <= 1; ++dx)
             for (int dy = -1; dy <= 1; ++dy)
                 for (int dz = -1; dz <= 1; ++dz) {
-                    const auto it = cells_.find(hash(c.offsetBy(dx, dy, dz)));
+                    const auto it = cells_.find(cellKey(c.offsetBy(dx, dy, dz)));
                     if (it == cells_.end()) continue;
                     for (int s : it->second)
                         if (pointSegmentDistance(p, segments_[std::size_t(s)].first, segments_[std::size_t(s)].second) <= reach)
@@ -261,16 +268,6 @@ private:
     static Vec3d maxComponent(const Vec3d& a, const Vec3d& b)
     {
         return Vec3d(std::max(a.x(), b.x()), std::max(a.y(), b.y()), std::max(a.z(), b.z()));
-    }
-    openvdb::Coord key(const Vec3d& p) const
-    {
-        return openvdb::Coord(int(std::floor(p.x() / cell_)), int(std::floor(p.y() / cell_)), int(std::floor(p.z() / cell_)));
-    }
-    static std::uint64_t hash(const openvdb::Coord& c)
-    {
-        // Cells within +-2^20 of the origin (a tolerance of 1 nm covers a metre).
-        auto part = [](int v) { return std::uint64_t(std::uint32_t(v + (1 << 20)) & 0x1fffff); };
-        return part(c.x()) | (part(c.y()) << 21) | (part(c.z()) << 42);
     }
     static double pointSegmentDistance(const Vec3d& p, const Vec3d& a, const Vec3d& b)
     {
@@ -320,19 +317,16 @@ std::size_t matchedNodes(const Network& a, const Network& b, Network::NodeKind k
 {
     std::vector<std::tuple<double, int, int>> pairs;
     std::unordered_map<std::uint64_t, std::vector<int>> cells;
-    auto key = [&](const Vec3d& p, int dx, int dy, int dz) {
-        auto part = [](double v, int d, double cell) { return std::uint64_t(std::uint32_t(int(std::floor(v / cell)) + d + (1 << 20)) & 0x1fffff); };
-        return part(p.x(), dx, tolerance) | (part(p.y(), dy, tolerance) << 21) | (part(p.z(), dz, tolerance) << 42);
-    };
     for (std::size_t j = 0; j < b.nodes.size(); ++j)
-        if (b.nodes[j].kind == kind) cells[key(b.nodes[j].positionNm, 0, 0, 0)].push_back(int(j));
+        if (b.nodes[j].kind == kind) cells[cellKey(cellOf(b.nodes[j].positionNm, tolerance))].push_back(int(j));
     for (std::size_t i = 0; i < a.nodes.size(); ++i) {
         if (a.nodes[i].kind != kind) continue;
         const Vec3d p = a.nodes[i].positionNm;
+        const openvdb::Coord c = cellOf(p, tolerance);
         for (int dx = -1; dx <= 1; ++dx)
             for (int dy = -1; dy <= 1; ++dy)
                 for (int dz = -1; dz <= 1; ++dz) {
-                    const auto it = cells.find(key(p, dx, dy, dz));
+                    const auto it = cells.find(cellKey(c.offsetBy(dx, dy, dz)));
                     if (it == cells.end()) continue;
                     for (int j : it->second) {
                         const double d = (b.nodes[std::size_t(j)].positionNm - p).length();
@@ -440,20 +434,27 @@ Network readNetwork(const std::string& path, std::optional<double> swcNmPerUnit)
 {
     const std::string text = readText(path);
     const std::size_t first = text.find_first_not_of(" \t\r\n");
-    Network net;
     if (first != std::string::npos && text[first] == '{') {
         const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
         if (j.is_discarded() || !j.is_object()) throw Error(path, "not valid JSON");
-        if (!j.contains("nodes") || !j["nodes"].is_array()) throw Error(path, "no 'nodes' list: not a skeleton graph or a phantom's truth");
-        const bool graph = j.contains("branches") && j["branches"].is_array() &&
-                           (j["branches"].empty() || j["branches"][0].contains("points_nm"));
-        if (graph) net = networkFromGraph(j, path);
-        else if (j.contains("segments")) net = networkFromTruth(j, path);
-        else throw Error(path, "neither a skeleton graph (branches with points_nm) nor a phantom's truth (segments)");
-    } else {
-        net = networkFromSwc(text, path, swcNmPerUnit);
+        return networkFromJson(j, path);
     }
+    Network net = networkFromSwc(text, path, swcNmPerUnit);
     if (net.branches.empty()) throw Error(path, "the network has no branches");
+    return net;
+}
+
+Network networkFromJson(const nlohmann::json& j, const std::string& subject)
+{
+    if (!j.is_object() || !j.contains("nodes") || !j["nodes"].is_array())
+        throw Error(subject, "no 'nodes' list: not a skeleton graph or a phantom's truth");
+    const bool graph = j.contains("branches") && j["branches"].is_array() &&
+                       (j["branches"].empty() || j["branches"][0].contains("points_nm"));
+    Network net;
+    if (graph) net = networkFromGraph(j, subject);
+    else if (j.contains("segments")) net = networkFromTruth(j, subject);
+    else throw Error(subject, "neither a skeleton graph (branches with points_nm) nor a phantom's truth (segments)");
+    if (net.branches.empty()) throw Error(subject, "the network has no branches");
     return net;
 }
 

@@ -53,6 +53,10 @@ struct Network {
 ///         numbers or names a parent that does not exist, or an empty network.
 Network readNetwork(const std::string& path, std::optional<double> swcNmPerUnit = std::nullopt);
 
+/// The same for a graph JSON or a truth.json parsed already (the run report's truth).
+/// \throws Error(subject, ...) as readNetwork does
+Network networkFromJson(const nlohmann::json& json, const std::string& subject);
+
 struct CompareNetworkOptions {
     double toleranceNm = 300;  ///< a point is matched when the other network passes within this
     double sampleSpacingNm = 0; ///< along the polylines for recall and precision (0: tolerance / 20, at most 25 nm)

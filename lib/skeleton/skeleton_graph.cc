@@ -16,13 +16,6 @@ using openvdb::Coord;
 using openvdb::Vec3d;
 using skeleton_detail::VoxelSet;
 
-double polylineLength(const std::vector<Vec3d>& p)
-{
-    double length = 0.0;
-    for (std::size_t i = 1; i < p.size(); ++i) length += (p[i] - p[i - 1]).length();
-    return length;
-}
-
 /// Gaussian smoothing along a polyline; the window is symmetric and shrinks near the ends,
 /// so the ends stay where they are and a straight run stays straight.
 std::vector<Vec3d> smoothAlongPath(const std::vector<Vec3d>& p, double sigma)
@@ -298,6 +291,13 @@ void measureBranch(SkeletonBranch& b, const SkeletonGraph& g, const openvdb::Boo
 }
 
 } // namespace
+
+double polylineLength(const std::vector<Vec3d>& p)
+{
+    double length = 0.0;
+    for (std::size_t k = 1; k < p.size(); ++k) length += (p[k] - p[k - 1]).length();
+    return length;
+}
 
 const char* nodeKindName(NodeKind kind)
 {

@@ -99,6 +99,9 @@ SkeletonGraph buildSkeletonGraph(const openvdb::BoolGrid& skeleton, const Skelet
 /// component is positive. (1,0,0) for an empty grid.
 openvdb::Vec3d principalAxis(const openvdb::BoolGrid& mask);
 
+/// Length of the polyline through \p points (the sum of its segments; 0 for fewer than two).
+double polylineLength(const std::vector<openvdb::Vec3d>& points);
+
 /// Angle in degrees, in [0, 90], between direction \p d and the axis \p unitAxis.
 double angleToAxisDeg(const openvdb::Vec3d& d, const openvdb::Vec3d& unitAxis);
 
